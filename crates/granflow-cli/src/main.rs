@@ -1,0 +1,51 @@
+//! `granflow`: dry granular flow from quasi-static to collisional — constitutive models, the
+//! extended critical-state framework, steady inclined flow and DEM shear cells.
+//!
+//! Each subcommand lives in its own module with an `Args` struct (its flags) and a `run`
+//! function; this file only dispatches.
+
+mod dem;
+mod framework;
+mod incline;
+mod output;
+mod state;
+
+use clap::{Parser, Subcommand};
+
+/// granflow: dry granular flow from quasi-static to collisional.
+#[derive(Debug, Parser)]
+#[command(name = "granflow", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Evaluate one constitutive model at one state (void ratio, shear velocity).
+    State(state::Args),
+    /// Tabulate and plot the extended critical-state framework for one or more models.
+    Framework(framework::Args),
+    /// Solve steady fully developed inclined flow (thesis Sec. 6.4) from a TOML config.
+    Incline(incline::Args),
+    /// Discrete element simulations.
+    #[command(subcommand)]
+    Dem(dem::DemCommand),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::State(a) => state::run(a),
+        Command::Framework(a) => framework::run(a),
+        Command::Incline(a) => incline::run(a),
+        Command::Dem(c) => dem::run(c),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
