@@ -1,0 +1,32 @@
+//! The constitutive models, one file each, and their common input checks.
+
+pub mod louge2003;
+pub mod mu_i;
+pub mod savage1982;
+pub mod savage1998;
+pub mod stress_coefficient;
+
+use crate::Scalar;
+use crate::error::{Bounds, Result, RheologyError, check_state};
+
+/// Checks the state inputs common to every model: γ̇d > 0 m/s and ρ > 0 kg/m³, both finite.
+///
+/// Only flowing states are defined (γ̇d > 0): the quasi-static limit is approached as γ̇d → 0⁺.
+pub(crate) fn check_flow_inputs<D: Scalar>(shear_velocity: D, density: f64) -> Result<()> {
+    check_state("shear_velocity", shear_velocity.re(), 0.0, f64::INFINITY, Bounds::Open, "m/s")?;
+    check_state("density", density, 0.0, f64::INFINITY, Bounds::Open, "kg/m³")
+}
+
+/// Turns a non-finite result into an error naming it.
+pub(crate) fn finite<D: Scalar>(name: &'static str, x: D, e: f64, gd: f64) -> Result<D> {
+    if x.re().is_finite() {
+        Ok(x)
+    } else {
+        Err(RheologyError::NonFinite { name, void_ratio: e, shear_velocity: gd })
+    }
+}
+
+/// Smaller of two values by their real parts (for the `min(·,·)` of Eq. 6.12, 6.16, 6.17).
+pub(crate) fn min_re<D: Scalar>(a: D, b: D) -> D {
+    if a.re() <= b.re() { a } else { b }
+}

@@ -1,0 +1,529 @@
+//! The thesis's unified stress-coefficient model (Sec. 6.3, Eq. 6.6–6.17, Table 6.3).
+//!
+//! A unit volume at an intermediate state (e, γ̇d) holds particle clusters at the critical state
+//! (e_cs) and colliding particles at the collisional–intermediate boundary (e_c); their volume
+//! fractions are F2 = 1 − F1 and F1. The total stresses are the frictional and kinetic/collisional
+//! stresses at (e, γ̇d) weighted by the stress coefficients (Eq. 6.9):
+//!
+//! σz = β2 σz^f(e) + β3 σz^{k/c}(e, γ̇d),  τxz = β2 τ^f(e) + β1 τ^{k/c}(e, γ̇d),
+//!
+//! with σz^f(e) = 10^{(Γ−e)/λ} (Eq. 6.7c), τ^f = μ_cs σz^f, σz^{k/c} = ρ g1 T, τ^{k/c} = ρ g2 γ̇d √T
+//! (Eq. 6.8a–b) and T = β1 (g2/g5)(γ̇d)² (Eq. 6.14). The coefficients are
+//!
+//! - β1 = 1 + m4 exp((e* − e)/m5)/(m1 + m2 (γ̇d)^{m3}) for e < e*, 1 for e ≥ e* (Eq. 6.15, with the
+//!   switch max(0, (e*−e)/|e*−e|) read as 1 for e < e* and 0 for e ≥ e*: READING.md #6; the model is
+//!   discontinuous at e = e* and is not smoothed); γ̇d in m/s, as in the thesis;
+//! - F1 the smallest root in (0, 1) of Eq. 6.16 (READING.md #7: the physical branch connected to
+//!   F1 → 0 as γ̇d → 0), found by a bracketing scan and refined to machine precision;
+//! - e_cs = min(e*, (1 − F1)/(v_s − min(v_s, v_s*) F1) − 1) (Eq. 6.12b);
+//! - β2 = (1 − F1) 10^{(e − e_cs)/λ} (Eq. 6.9e);
+//! - β3 from Eq. 6.17.
+//!
+//! For e ≥ e* the flow is purely collisional: F1 = 1, β1 = 1, β2 = 0, β3 = 1 (READING.md #8).
+//!
+//! Derivatives: F1 is an implicit function of (e, γ̇d); its derivatives come from
+//! `num_dual::implicit_derivative` applied to the same residual code, so every output carries
+//! exact derivatives of the order of the dual type used.
+//!
+//! Parameters follow the equations: Γ and λ of the CSL (Eq. 6.7, 6.9e) are kept separate from e*
+//! and m5 of Eq. 6.15 (the thesis's MATLAB code writes e* and m5 in place of Γ and λ; in every
+//! thesis parameter set they are equal: READING.md #4).
+
+use num_dual::{Dual, implicit_derivative};
+use serde::{Deserialize, Serialize};
+
+use super::{check_flow_inputs, finite, min_re};
+use crate::Scalar;
+use crate::critical_state::CriticalStateLine;
+use crate::error::{Bounds, Result, RheologyError, check_param};
+use crate::kinetic::{KineticParams, solid_fraction};
+use crate::state::{ModelState, Regime, StressCoefficients};
+
+/// Constants m1…m5 of the empirical β1 of Eq. 6.15, with γ̇d in m/s.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Beta1Params {
+    /// m1 > 0: keeps β1 finite as γ̇d → 0 (the thesis assigns it a small value, 0.01).
+    pub m1: f64,
+    /// m2 ≥ 0: weight of the rate term m2 (γ̇d)^{m3}, (m/s)^{−m3}.
+    pub m2: f64,
+    /// m3 ≥ 0: exponent of γ̇d in the rate term.
+    pub m3: f64,
+    /// m4 ≥ 0: weight of the frictional term m4 exp((e* − e)/m5).
+    pub m4: f64,
+    /// m5 > 0: void-ratio scale of the frictional term.
+    pub m5: f64,
+}
+
+/// Parameters of the stress-coefficient model (Table 6.3 for the framework; Tables 6.4–6.6 for
+/// inclined flow).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StressCoefficient {
+    /// Kinetic-theory parameters v_s^m and ε.
+    pub kinetic: KineticParams,
+    /// Critical state line Γ, λ and μ_cs of the particle clusters.
+    pub critical_state: CriticalStateLine,
+    /// e*: random loose packing void ratio (the horizontal CIBL of Sec. 6.3.2), in
+    /// (e^m, ∞); v_s* = 1/(1 + e*) must be below v_s^m.
+    pub random_loose_void_ratio: f64,
+    /// I*_cs = γ̇*_cs d √(ρ/τxz): inertial number of the quasi-static–intermediate boundary
+    /// (Sec. 6.3.2), dimensionless, ≥ 0.
+    pub quasi_static_inertial_number: f64,
+    /// m1…m5 of Eq. 6.15.
+    pub beta1: Beta1Params,
+}
+
+/// Values of the F1 residual at one trial F1 (all in the same scalar type).
+struct F1Eval<T> {
+    /// G = RHS of Eq. 6.16 − β1.
+    residual: T,
+    /// X = √ρ γ̇d τxz − β2 τ^f(e) I*_cs √τxz; Eq. 6.16 is real only for X > 0.
+    x: T,
+}
+
+/// Grid on which the smallest root of Eq. 6.16 is bracketed: 4 points a decade on [1e-14, 1e-2],
+/// then steps of 0.005 up to 1 − 1e-9.
+fn f1_grid() -> impl Iterator<Item = f64> {
+    let logs = (0..48).map(|k| 10f64.powf(-14.0 + 0.25 * k as f64));
+    let lins = (0..=198).map(|k| 0.01 + 0.005 * k as f64);
+    logs.chain(lins).chain(std::iter::once(1.0 - 1e-9))
+}
+
+impl StressCoefficient {
+    /// Checks every parameter, including e* > e^m (v_s* < v_s^m).
+    pub fn validate(&self) -> Result<()> {
+        self.kinetic.validate()?;
+        self.critical_state.validate()?;
+        let e_min = self.kinetic.min_void_ratio();
+        check_param(
+            "random_loose_void_ratio",
+            self.random_loose_void_ratio,
+            e_min,
+            f64::INFINITY,
+            Bounds::Open,
+            "",
+        )?;
+        check_param(
+            "quasi_static_inertial_number",
+            self.quasi_static_inertial_number,
+            0.0,
+            f64::INFINITY,
+            Bounds::OpenHigh,
+            "",
+        )?;
+        let b = &self.beta1;
+        check_param("beta1.m1", b.m1, 0.0, f64::INFINITY, Bounds::Open, "")?;
+        check_param("beta1.m2", b.m2, 0.0, f64::INFINITY, Bounds::OpenHigh, "")?;
+        check_param("beta1.m3", b.m3, 0.0, f64::INFINITY, Bounds::OpenHigh, "")?;
+        check_param("beta1.m4", b.m4, 0.0, f64::INFINITY, Bounds::OpenHigh, "")?;
+        check_param("beta1.m5", b.m5, 0.0, f64::INFINITY, Bounds::Open, "")
+    }
+
+    /// Random loose packing solid fraction v_s* = 1/(1 + e*) (Eq. 6.10b).
+    pub fn random_loose_solid_fraction(&self) -> f64 {
+        solid_fraction(self.random_loose_void_ratio)
+    }
+
+    /// β1 of Eq. 6.15 at void ratio e and shear velocity γ̇d (m/s).
+    pub fn beta1<D: Scalar>(&self, void_ratio: D, shear_velocity: D) -> D {
+        if void_ratio.re() >= self.random_loose_void_ratio {
+            return D::one();
+        }
+        let b = &self.beta1;
+        let rate = shear_velocity.powf(b.m3) * b.m2 + b.m1;
+        ((-void_ratio + self.random_loose_void_ratio) / b.m5).exp() * b.m4 / rate + 1.0
+    }
+
+    /// e_cs of Eq. 6.12b for e < e* (where min(v_s, v_s*) = v_s*; the bound e* is then inactive:
+    /// v_s ≥ v_s* makes (v_s − v_s* F1)/(1 − F1) ≥ v_s*).
+    fn critical_void_ratio<T: Scalar>(&self, f1: T, v: T) -> T {
+        (-f1 + 1.0) / (v - f1 * self.random_loose_solid_fraction()) - 1.0
+    }
+
+    /// β2 of Eq. 6.9e.
+    fn beta2<T: Scalar>(&self, f1: T, e: T, e_cs: T) -> T {
+        (-f1 + 1.0) * ((e - e_cs) * (std::f64::consts::LN_10 / self.critical_state.lambda)).exp()
+    }
+
+    /// Residual of Eq. 6.16 (RHS − β1) and X at a trial F1, generic so that the same code serves
+    /// the f64 scan and the implicit derivative.
+    fn f1_eval<T: Scalar>(&self, f1: T, e: T, gd: T, density: f64) -> F1Eval<T> {
+        let kt = &self.kinetic;
+        let v = solid_fraction(e);
+        let v_star = T::from(self.random_loose_solid_fraction());
+        let beta1 = self.beta1(e, gd);
+        let e_cs = self.critical_void_ratio(f1, v);
+        let beta2 = self.beta2(f1, e, e_cs);
+        let tau_f = self.critical_state.frictional_shear_stress(e);
+        let (g2, g5) = (kt.g2(v), kt.g5(v));
+        let g2_c = min_re(kt.g2(v_star), g2);
+        let g5_c = min_re(kt.g5(v_star), g5);
+        // β1 τ^{k/c} with T of Eq. 6.14: β1^{3/2} ρ g2^{3/2} g5^{-1/2} (γ̇d)².
+        let tau_kc = (beta1 * g2).powf(1.5) / g5.sqrt() * gd * gd * density;
+        let tau = beta2 * tau_f + tau_kc;
+        let x = gd * tau * density.sqrt() - beta2 * tau_f * self.quasi_static_inertial_number * tau.sqrt();
+        let rhs = (f1.powf(2.0 / 3.0) * g2_c * g5).cbrt() * x.powf(4.0 / 9.0)
+            / (g2 * g5_c.powf(1.0 / 9.0) * (gd * gd * density).powf(2.0 / 3.0));
+        F1Eval { residual: rhs - beta1, x }
+    }
+
+    /// The smallest root F1 ∈ (0, 1) of Eq. 6.16 at (e, γ̇d) for e < e*, in f64.
+    ///
+    /// The residual G(F1) = RHS − β1 is −β1 < 0 as F1 → 0⁺. A scan over [`f1_grid`] finds the
+    /// first sign change; where G rises to a local maximum between grid points and falls again
+    /// (a pair of close roots) the maximum is located by golden-section search. The bracket is
+    /// refined by bisection to machine precision. Errors when X ≤ 0 (Eq. 6.16 not real) or F1 → 1
+    /// is reached before any root.
+    pub fn collisional_fraction_f64(
+        &self,
+        void_ratio: f64,
+        shear_velocity: f64,
+        density: f64,
+    ) -> Result<f64> {
+        let eval = |f1: f64| self.f1_eval(f1, void_ratio, shear_velocity, density);
+        let no_root =
+            |reason: String| RheologyError::NoCollisionalFraction { void_ratio, shear_velocity, reason };
+        // (F1, G) of the last two grid points, for local-maximum detection.
+        let mut prev: Option<(f64, f64)> = None;
+        let mut prev2: Option<(f64, f64)> = None;
+        let mut best = f64::NEG_INFINITY;
+        for f1 in f1_grid() {
+            let F1Eval { residual: g, x } = eval(f1);
+            if x.is_nan() || x <= 0.0 || !g.is_finite() {
+                return Err(no_root(format!(
+                    "X = √ρ·γ̇d·τxz − β2·τf·I*·√τxz is not positive from F1 = {f1:.4e} on, before the \
+                     right-hand side reaches β1 (largest RHS − β1 found: {best:.4e})"
+                )));
+            }
+            best = best.max(g);
+            if g >= 0.0 {
+                let lo = prev.map_or(0.0, |p| p.0);
+                return Ok(self.bisect(lo, f1, &eval));
+            }
+            if let (Some((f_a, g_a)), Some((_, g_b))) = (prev2, prev)
+                && g_b > g_a
+                && g_b > g
+            {
+                // Local maximum of G in (f_a, f1): search it; a non-negative maximum brackets a root.
+                if let Some(f_max) = self.golden_max(f_a, f1, &eval) {
+                    return Ok(self.bisect(f_a, f_max, &eval));
+                }
+            }
+            prev2 = prev;
+            prev = Some((f1, g));
+        }
+        Err(no_root(format!(
+            "the right-hand side of Eq. 6.16 stays below β1 on (0, 1) (largest RHS − β1 found: {best:.4e})"
+        )))
+    }
+
+    /// Bisection on a bracket [lo, hi] with G(lo) < 0 ≤ G(hi), to adjacent floating-point numbers.
+    fn bisect(&self, mut lo: f64, mut hi: f64, eval: &impl Fn(f64) -> F1Eval<f64>) -> f64 {
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            let g = eval(mid).residual;
+            if g.is_finite() && g >= 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        hi
+    }
+
+    /// Golden-section search for the maximum of G on (a, b); returns its location if G ≥ 0 there.
+    fn golden_max(&self, mut a: f64, mut b: f64, eval: &impl Fn(f64) -> F1Eval<f64>) -> Option<f64> {
+        let r = 0.5 * (5f64.sqrt() - 1.0);
+        let g = |f: f64| {
+            let ev = eval(f);
+            if ev.x > 0.0 && ev.residual.is_finite() { ev.residual } else { f64::NEG_INFINITY }
+        };
+        let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
+        let (mut gc, mut gd) = (g(c), g(d));
+        for _ in 0..80 {
+            if gc.max(gd) >= 0.0 {
+                return Some(if gc >= 0.0 { c } else { d });
+            }
+            if gc > gd {
+                b = d;
+                d = c;
+                gd = gc;
+                c = b - r * (b - a);
+                gc = g(c);
+            } else {
+                a = c;
+                c = d;
+                gc = gd;
+                d = a + r * (b - a);
+                gd = g(d);
+            }
+        }
+        None
+    }
+
+    /// Stress coefficients at void ratio e, shear velocity γ̇d (m/s) and density ρ (kg/m³).
+    pub fn coefficients<D: Scalar>(
+        &self,
+        void_ratio: D,
+        shear_velocity: D,
+        density: f64,
+    ) -> Result<StressCoefficients<D>> {
+        self.validate()?;
+        self.kinetic.check_void_ratio(void_ratio.re())?;
+        check_flow_inputs(shear_velocity, density)?;
+        let (e, gd) = (void_ratio.re(), shear_velocity.re());
+        if e >= self.random_loose_void_ratio {
+            // Pure kinetic theory (READING.md #8); e_cs takes the bound e* of Eq. 6.12b.
+            return Ok(StressCoefficients {
+                beta1: D::one(),
+                beta2: D::zero(),
+                beta3: D::one(),
+                collisional_fraction: D::one(),
+                critical_void_ratio: D::from(self.random_loose_void_ratio),
+            });
+        }
+        let f1_re = self.collisional_fraction_f64(e, gd, density)?;
+        let f1: D = implicit_derivative::<_, D, [Dual<D>; 2]>(
+            |f1, p: &[Dual<D>; 2]| self.f1_eval(f1, p[0], p[1], density).residual,
+            f1_re,
+            &[void_ratio, shear_velocity],
+        );
+        let kt = &self.kinetic;
+        let v = solid_fraction(void_ratio);
+        let v_star = D::from(self.random_loose_solid_fraction());
+        let beta1 = self.beta1(void_ratio, shear_velocity);
+        let e_cs = self.critical_void_ratio(f1, v);
+        let beta2 = self.beta2(f1, void_ratio, e_cs);
+        let x = self.f1_eval(f1, void_ratio, shear_velocity, density).x;
+        let (g1, g2, g5) = (kt.g1(v), kt.g2(v), kt.g5(v));
+        let g1_c = min_re(kt.g1(v_star), g1);
+        let g5_c = min_re(kt.g5(v_star), g5);
+        // Eq. 6.17.
+        let beta3 = f1.cbrt() * g1_c * g5 * x.powf(2.0 / 3.0)
+            / (beta1 * g1 * g2 * g5_c.powf(2.0 / 3.0) * shear_velocity * shear_velocity * density);
+        Ok(StressCoefficients {
+            beta1: finite("beta1", beta1, e, gd)?,
+            beta2: finite("beta2", beta2, e, gd)?,
+            beta3: finite("beta3", beta3, e, gd)?,
+            collisional_fraction: finite("F1", f1, e, gd)?,
+            critical_void_ratio: finite("e_cs", e_cs, e, gd)?,
+        })
+    }
+
+    /// State at void ratio e, shear velocity γ̇d (m/s) and particle density ρ (kg/m³) (Eq. 6.9,
+    /// 6.14).
+    pub fn state<D: Scalar>(&self, void_ratio: D, shear_velocity: D, density: f64) -> Result<ModelState<D>> {
+        let c = self.coefficients(void_ratio, shear_velocity, density)?;
+        let (e, gd) = (void_ratio.re(), shear_velocity.re());
+        let kt = &self.kinetic;
+        let v = solid_fraction(void_ratio);
+        let t =
+            finite("granular_temperature", kt.homogeneous_temperature(v, shear_velocity) * c.beta1, e, gd)?;
+        let sigma_f = self.critical_state.frictional_normal_stress(void_ratio) * c.beta2;
+        let tau_f = self.critical_state.frictional_shear_stress(void_ratio) * c.beta2;
+        let sigma_c = kt.g1(v) * t * density * c.beta3;
+        let tau_c = kt.g2(v) * shear_velocity * t.sqrt() * density * c.beta1;
+        let sigma_z = finite("sigma_z", sigma_f + sigma_c, e, gd)?;
+        let tau_xz = finite("tau_xz", tau_f + tau_c, e, gd)?;
+        Ok(ModelState {
+            sigma_z,
+            tau_xz,
+            granular_temperature: Some(t),
+            frictional_normal_stress: Some(sigma_f),
+            collisional_normal_stress: Some(sigma_c),
+            frictional_shear_stress: Some(tau_f),
+            collisional_shear_stress: Some(tau_c),
+            coefficients: Some(c),
+            regime: Regime::from_collisional_share((sigma_c / sigma_z).re()),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinetic::solid_fraction;
+    use crate::presets::preset;
+    use crate::{ModelKind, Rheology};
+    use approx::assert_relative_eq;
+    use num_dual::{Dual64, DualStruct};
+
+    const RHO: f64 = 1095.0;
+
+    fn table_6_3() -> StressCoefficient {
+        match preset("table-6.3").unwrap().build(ModelKind::StressCoefficient).unwrap() {
+            Rheology::StressCoefficient(m) => m,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    /// Intermediate states of the framework of Fig. 6.7 (e < e* = 0.85).
+    const STATES: [(f64, f64); 8] = [
+        (0.65, 0.0247),
+        (0.7, 0.247),
+        (0.72, 1.0),
+        (0.75, 0.443),
+        (0.8, 2.5),
+        (0.82, 10.0),
+        (0.84, 0.0247),
+        (0.66, 5.0),
+    ];
+
+    #[test]
+    fn smallest_roots_match_an_independent_fine_scan() {
+        // Reference roots from a separate implementation of Eq. 6.16 (Python, 2·10⁵-point scan of
+        // (0, 1) at step 5e-6, Table 6.3, ρ = 1095 kg/m³): first sign change of RHS − β1.
+        let m = table_6_3();
+        for (e, gd, root) in [
+            (0.65, 0.0247, 0.019765),
+            (0.70, 0.0247, 0.00033),
+            (0.75, 0.0247, 0.000645),
+            (0.8, 0.0247, 0.04282),
+        ] {
+            let f1 = m.collisional_fraction_f64(e, gd, RHO).unwrap();
+            assert!((f1 - root).abs() <= 5e-6, "e = {e}, γ̇d = {gd}: F1 = {f1}, reference {root}");
+            let g = m.f1_eval(f1, e, gd, RHO).residual;
+            assert!(g.abs() < 1e-9, "residual {g}");
+        }
+    }
+
+    #[test]
+    fn collisional_limit_is_pure_kinetic_theory() {
+        // READING.md #8: e ≥ e* ⇒ F1 = 1, β1 = 1, β2 = 0, β3 = 1 and the stresses of Lun et al.
+        let m = table_6_3();
+        for &(e, gd) in &[(0.85, 0.3), (0.9, 1.0), (1.2, 10.0)] {
+            let s = m.state(e, gd, RHO).unwrap();
+            let kt = &m.kinetic;
+            let v = solid_fraction(e);
+            let t = kt.g2(v) / kt.g5(v) * gd * gd;
+            assert_relative_eq!(s.granular_temperature.unwrap(), t, max_relative = 1e-14);
+            assert_relative_eq!(s.sigma_z, RHO * kt.g1(v) * t, max_relative = 1e-14);
+            assert_relative_eq!(s.tau_xz, RHO * kt.g2(v) * gd * t.sqrt(), max_relative = 1e-14);
+            assert_eq!(s.regime, Regime::Collisional);
+        }
+    }
+
+    #[test]
+    fn beta3_identity_of_reading_9_holds_at_solved_states() {
+        // β3 = (g1(e*)/g1(e)) √(β1 g2(e) g5(e)/(g2(e*) g5(e*))), from Eq. 6.9d, 6.9f and 6.14
+        // with T_c = g2(e*)/g5(e*) (γ̇_c d)²; it must equal Eq. 6.17 at a root of Eq. 6.16.
+        let m = table_6_3();
+        let kt = &m.kinetic;
+        let vs = m.random_loose_solid_fraction();
+        for &(e, gd) in &STATES {
+            let c = m.coefficients(e, gd, RHO).unwrap();
+            let v = solid_fraction(e);
+            let identity =
+                kt.g1(vs) / kt.g1(v) * (c.beta1 * kt.g2(v) * kt.g5(v) / (kt.g2(vs) * kt.g5(vs))).sqrt();
+            assert_relative_eq!(c.beta3, identity, max_relative = 1e-9);
+        }
+    }
+
+    #[test]
+    fn energy_rate_balance_6_13c_holds_at_solved_states() {
+        // γ̇d τxz = β2 τ^f(e) γ̇*_cs d + β1 τ^{k/c}(e, γ̇d) γ̇_c d, with γ̇*_cs d = I*_cs √(τxz/ρ)
+        // (definition of I*_cs, Sec. 6.3.2) and γ̇_c d from β1 of Eq. 6.9d with
+        // T_c = g2(e_c)/g5(e_c) (γ̇_c d)², e_c = e* (Eq. 6.10a).
+        let m = table_6_3();
+        let kt = &m.kinetic;
+        let vs = m.random_loose_solid_fraction();
+        for &(e, gd) in &STATES {
+            let s = m.state(e, gd, RHO).unwrap();
+            let c = s.coefficients.unwrap();
+            let v = solid_fraction(e);
+            let t = s.granular_temperature.unwrap();
+            let tau_f_e = m.critical_state.frictional_shear_stress(e);
+            let tau_kc_e = RHO * kt.g2(v) * gd * t.sqrt();
+            let gd_cs = m.quasi_static_inertial_number * (s.tau_xz / RHO).sqrt();
+            // β1 = F1 g2(e_c) (γ̇_c d) √T_c / (g2(e) γ̇d √T)  ⇒  (γ̇_c d)² = β1 g2 γ̇d √T / (F1 g2c √(g2c/g5c)).
+            let (g2c, g5c) = (kt.g2(vs), kt.g5(vs));
+            let gd_c = (c.beta1 * kt.g2(v) * gd * t.sqrt()
+                / (c.collisional_fraction * g2c * (g2c / g5c).sqrt()))
+            .sqrt();
+            let lhs = gd * s.tau_xz;
+            let rhs = c.beta2 * tau_f_e * gd_cs + c.beta1 * tau_kc_e * gd_c;
+            assert_relative_eq!(lhs, rhs, max_relative = 1e-9);
+        }
+    }
+
+    #[test]
+    fn implicit_derivatives_match_finite_differences() {
+        let m = table_6_3();
+        for &(e, gd) in &STATES {
+            let de = m.state(Dual64::from_re(e).derivative(), Dual64::from(gd), RHO).unwrap();
+            let dg = m.state(Dual64::from(e), Dual64::from_re(gd).derivative(), RHO).unwrap();
+            let f = |e: f64, gd: f64| {
+                let s = m.state(e, gd, RHO).unwrap();
+                [
+                    s.sigma_z,
+                    s.tau_xz,
+                    s.coefficients.unwrap().collisional_fraction,
+                    s.coefficients.unwrap().beta3,
+                ]
+            };
+            let (he, hg) = (1e-7, 1e-7 * gd);
+            let (pe, me) = (f(e + he, gd), f(e - he, gd));
+            let (pg, mg) = (f(e, gd + hg), f(e, gd - hg));
+            let ad_e = [
+                de.sigma_z.eps,
+                de.tau_xz.eps,
+                de.coefficients.unwrap().collisional_fraction.eps,
+                de.coefficients.unwrap().beta3.eps,
+            ];
+            let ad_g = [
+                dg.sigma_z.eps,
+                dg.tau_xz.eps,
+                dg.coefficients.unwrap().collisional_fraction.eps,
+                dg.coefficients.unwrap().beta3.eps,
+            ];
+            for k in 0..4 {
+                let fd_e = (pe[k] - me[k]) / (2.0 * he);
+                let fd_g = (pg[k] - mg[k]) / (2.0 * hg);
+                // Central differences: truncation ~h² f''' and round-off ~1e-16 f/h; 1e-5 relative.
+                assert_relative_eq!(ad_e[k], fd_e, max_relative = 1e-5, epsilon = 1e-12);
+                assert_relative_eq!(ad_g[k], fd_g, max_relative = 1e-5, epsilon = 1e-12);
+            }
+            // The dual evaluation takes one Newton step of its own on F1: same value to round-off.
+            assert_relative_eq!(de.sigma_z.re(), m.state(e, gd, RHO).unwrap().sigma_z, max_relative = 1e-12);
+        }
+    }
+
+    #[test]
+    fn bad_inputs_are_errors_naming_the_quantity() {
+        let m = table_6_3();
+        let e_min = m.kinetic.min_void_ratio();
+        let msg = m.state(e_min, 1.0, RHO).unwrap_err().to_string();
+        assert!(msg.contains("void_ratio"), "{msg}");
+        assert!(m.state(0.8, 0.0, RHO).unwrap_err().to_string().contains("shear_velocity"));
+        assert!(m.state(0.8, 1.0, -1.0).unwrap_err().to_string().contains("density"));
+        let bad = StressCoefficient { random_loose_void_ratio: 0.6, ..m };
+        let msg = bad.state(0.8, 1.0, RHO).unwrap_err().to_string();
+        assert!(msg.contains("random_loose_void_ratio"), "{msg}");
+        // A huge I*_cs makes X negative before any root: a clear error, not NaN.
+        let no_root = StressCoefficient { quasi_static_inertial_number: 1e3, ..m };
+        match no_root.state(0.7, 0.1, RHO) {
+            Err(RheologyError::NoCollisionalFraction { reason, .. }) => {
+                assert!(reason.contains('X'), "{reason}")
+            }
+            other => panic!("expected no root, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn min_of_kinetic_functions_is_the_collisional_state() {
+        // Eq. 6.16–6.17 write min(g(e*), g(e)); for e < e* this is g(e_c) = g(e*) (Eq. 6.10a)
+        // because g1, g2, g5 increase with v_s on the thesis's range of states.
+        let m = table_6_3();
+        let kt = &m.kinetic;
+        let vs = m.random_loose_solid_fraction();
+        let mut v = vs;
+        while v < 0.999 * kt.max_solid_fraction {
+            assert!(kt.g1(vs) <= kt.g1(v) && kt.g2(vs) <= kt.g2(v) && kt.g5(vs) <= kt.g5(v), "v = {v}");
+            v += 0.001;
+        }
+    }
+}
