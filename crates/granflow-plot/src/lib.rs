@@ -57,6 +57,10 @@ pub enum Marker {
     Line,
     /// Dashed-looking thin line (drawn thinner, for reference lines such as the CSL).
     ThinLine,
+    /// Dashed line (reference lines such as the CSL).
+    Dashed,
+    /// Dotted line (reference lines).
+    Dotted,
     /// Filled circles only.
     Points,
     /// Segments and circles.
@@ -100,6 +104,22 @@ impl Series {
     }
 }
 
+/// Where a panel draws its legend (the labelled series).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Legend {
+    /// Inside the chart, upper right.
+    #[default]
+    UpperRight,
+    /// Inside the chart, upper left.
+    UpperLeft,
+    /// Inside the chart, lower right.
+    LowerRight,
+    /// Inside the chart, lower left.
+    LowerLeft,
+    /// No legend.
+    Hidden,
+}
+
 /// One chart of a figure.
 #[derive(Clone, Debug, Default)]
 pub struct Panel {
@@ -119,6 +139,8 @@ pub struct Panel {
     pub y_range: Option<(f64, f64)>,
     /// Series drawn in order.
     pub series: Vec<Series>,
+    /// Legend placement (default upper right).
+    pub legend: Legend,
 }
 
 impl Panel {
@@ -143,6 +165,12 @@ impl Panel {
     /// Adds a series in place.
     pub fn push(&mut self, s: Series) {
         self.series.push(s);
+    }
+
+    /// Sets the legend placement.
+    pub fn with_legend(mut self, legend: Legend) -> Self {
+        self.legend = legend;
+        self
     }
 }
 
@@ -262,7 +290,10 @@ fn fit_range(values: impl Iterator<Item = f64>, scale: Scale) -> (f64, f64) {
     }
     match scale {
         Scale::Linear => {
-            let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+            // Data constant up to round-off (e.g. μ = √(AD) of Savage 1998 at every state) gets the
+            // degenerate range, not a window a few ulps wide that magnifies the round-off.
+            let flat = hi - lo <= 1e-9 * lo.abs().max(hi.abs());
+            let span = if !flat { hi - lo } else { lo.abs().max(1.0) };
             (lo - 0.05 * span, hi + 0.05 * span)
         }
         Scale::Log10 => {
@@ -303,14 +334,22 @@ where
         .y_label_area_size(64)
         .build_cartesian_2d(x, y)
         .map_err(|e| e.to_string())?;
-    ch.configure_mesh()
-        .x_desc(panel.x_label.as_str())
+    let log_label = |v: &f64| log_tick_label(*v);
+    let mut mesh = ch.configure_mesh();
+    mesh.x_desc(panel.x_label.as_str())
         .y_desc(panel.y_label.as_str())
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 15))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| e.to_string())?;
+        .light_line_style(RGBColor(235, 235, 235));
+    // plotters' default labels of a log axis print every digit of large and small powers of ten
+    // (1000000000, 0.0000001), which overlap; decades are written compactly instead.
+    if panel.x_scale == Scale::Log10 {
+        mesh.x_label_formatter(&log_label);
+    }
+    if panel.y_scale == Scale::Log10 {
+        mesh.y_label_formatter(&log_label);
+    }
+    mesh.draw().map_err(|e| e.to_string())?;
     let mut any_label = false;
     for (i, s) in panel.series.iter().enumerate() {
         let color = palette(s.color.unwrap_or(i));
@@ -330,13 +369,29 @@ where
         let draw_line = matches!(s.marker, Marker::Line | Marker::LinePoints | Marker::ThinLine);
         let width = if s.marker == Marker::ThinLine { 1 } else { 2 };
         for run in runs.iter().filter(|r| !r.is_empty()) {
+            if matches!(s.marker, Marker::Dashed | Marker::Dotted) {
+                let (dash, gap) = if s.marker == Marker::Dashed { (8, 5) } else { (2, 4) };
+                let style = color.stroke_width(if s.marker == Marker::Dashed { 2 } else { 3 });
+                let series = ch
+                    .draw_series(DashedLineSeries::new(run.iter().copied(), dash, gap, style))
+                    .map_err(|e| e.to_string())?;
+                if first && !s.label.is_empty() {
+                    // Legend glyph: the same pattern in miniature.
+                    let (d, g) = if s.marker == Marker::Dashed { (5, 2) } else { (1, 3) };
+                    series.label(s.label.as_str()).legend(move |(x, y)| {
+                        plotters::element::DashedPathElement::new(vec![(x, y), (x + 19, y)], d, g, style)
+                    });
+                    any_label = true;
+                    first = false;
+                }
+            }
             if draw_line {
                 let series = ch
                     .draw_series(LineSeries::new(run.iter().copied(), color.stroke_width(width)))
                     .map_err(|e| e.to_string())?;
                 if first && !s.label.is_empty() {
                     series.label(s.label.as_str()).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(width))
                     });
                     any_label = true;
                     first = false;
@@ -356,16 +411,46 @@ where
             }
         }
     }
-    if any_label {
+    let position = match panel.legend {
+        Legend::UpperRight => Some(SeriesLabelPosition::UpperRight),
+        Legend::UpperLeft => Some(SeriesLabelPosition::UpperLeft),
+        Legend::LowerRight => Some(SeriesLabelPosition::LowerRight),
+        Legend::LowerLeft => Some(SeriesLabelPosition::LowerLeft),
+        Legend::Hidden => None,
+    };
+    if let (true, Some(position)) = (any_label, position) {
         ch.configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(200, 200, 200))
             .label_font(("sans-serif", 12))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(position)
             .draw()
             .map_err(|e| e.to_string())?;
     }
     Ok(())
+}
+
+/// Tick label of a logarithmic axis: plain numbers from 0.001 to 10⁴, `1e-5`-style outside.
+fn log_tick_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mut exp = v.abs().log10().floor();
+    let mut mantissa = v / 10f64.powf(exp);
+    if mantissa.abs() >= 9.999_999_5 {
+        exp += 1.0;
+        mantissa /= 10.0;
+    }
+    if (-3.0..=4.0).contains(&exp) {
+        // Round away binary noise (0.30000000000000004) to 6 significant digits.
+        let digits = (5.0 - exp).max(0.0) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+    } else if (mantissa - mantissa.round()).abs() < 1e-6 {
+        format!("{}e{}", mantissa.round(), exp)
+    } else {
+        format!("{mantissa:.2}e{exp}")
+    }
 }
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -417,6 +502,36 @@ mod tests {
     }
 
     #[test]
+    fn log_tick_labels_are_compact() {
+        assert_eq!(log_tick_label(1e9), "1e9");
+        assert_eq!(log_tick_label(1e-7), "1e-7");
+        assert_eq!(log_tick_label(3e-7), "3e-7");
+        assert_eq!(log_tick_label(1000.0), "1000");
+        assert_eq!(log_tick_label(0.001), "0.001");
+        assert_eq!(log_tick_label(0.30000000000000004), "0.3");
+        assert_eq!(log_tick_label(2.5e6), "2.50e6");
+    }
+
+    #[test]
+    fn dashed_dotted_lines_and_legend_positions_draw() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let pts: Vec<(f64, f64)> = (1..20).map(|i| (i as f64, (i as f64).sqrt())).collect();
+        let fig = Figure::new(
+            vec![
+                Panel::new("dashed", "x", "y")
+                    .with_series(Series::line("d", pts.clone()).with_marker(Marker::Dashed))
+                    .with_series(Series::line("o", pts.clone()).with_marker(Marker::Dotted))
+                    .with_legend(Legend::LowerRight),
+                Panel::new("hidden", "x", "y")
+                    .with_series(Series::line("h", pts))
+                    .with_legend(Legend::Hidden),
+            ],
+            2,
+        );
+        fig.save(&dir.path().join("d.png"), &dir.path().join("d.svg")).expect("save");
+    }
+
+    #[test]
     fn empty_figure_is_an_error() {
         let fig = Figure::new(vec![], 2);
         let dir = tempfile::tempdir().expect("tempdir");
@@ -431,5 +546,7 @@ mod tests {
         assert!(lo < 5.0 && hi > 5.0);
         let (lo, hi) = fit_range([-1.0, 0.0].into_iter(), Scale::Log10);
         assert!(lo > 0.0 && hi > lo);
+        let (lo, hi) = fit_range([0.34, 0.34 + 5e-17, 0.34 - 5e-17].into_iter(), Scale::Linear);
+        assert!(lo < 0.3 && hi > 0.38, "({lo}, {hi})");
     }
 }
