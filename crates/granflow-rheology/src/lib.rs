@@ -10,6 +10,7 @@
 //!   (void ratio e, shear velocity γ̇d, particle density ρ) gives σz, τxz, T, the parts and the
 //!   regime ([`ModelState`]).
 //! - [`presets`]: the named parameter sets of Tables 6.1–6.6.
+//! - [`inverse`]: the inverses shear tests need: e from (σz, γ̇d) and γ̇d from (e, σz).
 //!
 //! Everything is generic over a dual-number type ([`Scalar`]), so derivatives of any output with
 //! respect to e and γ̇d are exact (`num-dual`), including through the implicit roots (F1 of
@@ -19,6 +20,7 @@
 
 pub mod critical_state;
 pub mod error;
+pub mod inverse;
 pub mod kinetic;
 pub mod models;
 pub mod presets;
@@ -32,6 +34,7 @@ use serde::{Deserialize, Serialize};
 
 pub use critical_state::{Cibl, CriticalStateLine};
 pub use error::{Result, RheologyError};
+pub use inverse::{InverseSearch, ShearVelocitySolution, VoidRatioSolution};
 pub use kinetic::KineticParams;
 pub use models::louge2003::Louge2003;
 pub use models::mu_i::MuI;
@@ -40,7 +43,7 @@ pub use models::savage1998::Savage1998;
 pub use models::stress_coefficient::{Beta1Params, StressCoefficient};
 pub use presets::ParameterSet;
 pub use state::{
-    ModelState, Regime, StressCoefficients, inertial_number, inverse_savage_number, savage_number,
+    ModelState, Regime, StateFlag, StressCoefficients, inertial_number, inverse_savage_number, savage_number,
 };
 
 /// The scalar type every model is generic over: `f64` or any `num-dual` number built on `f64`.
@@ -151,6 +154,21 @@ impl Rheology {
             Rheology::StressCoefficient(m) => m.state(void_ratio, shear_velocity, density),
             Rheology::MuI(m) => m.state(void_ratio, shear_velocity, density),
         }
+    }
+
+    /// Remarks on a valid state of this model (READING.md #10: e_cs < e^m), empty for most states.
+    pub fn flags(&self, state: &ModelState<f64>) -> Vec<StateFlag> {
+        let mut flags = Vec::new();
+        if let (Rheology::StressCoefficient(m), Some(c)) = (self, &state.coefficients) {
+            let e_min = m.kinetic.min_void_ratio();
+            if c.critical_void_ratio < e_min {
+                flags.push(StateFlag::ClusterVoidRatioBelowMinimum {
+                    critical_void_ratio: c.critical_void_ratio,
+                    min_void_ratio: e_min,
+                });
+            }
+        }
+        flags
     }
 
     /// Minimum void ratio below which the model has no state (e^m of its packing limit).

@@ -156,6 +156,32 @@ impl<D: Scalar> ModelState<D> {
     }
 }
 
+/// A remark on a valid state that the equations allow but that a user should see.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StateFlag {
+    /// The cluster void ratio e_cs of Eq. 6.12b is below the minimum void ratio e^m: the text of
+    /// Sec. 6.3.2 states e^m ≤ e_cs ≤ e*, but Eq. 6.12b enforces only e_cs ≤ e* (READING.md #10).
+    /// The state is reported as computed, with this flag, not hidden or clipped.
+    ClusterVoidRatioBelowMinimum {
+        /// e_cs of the state.
+        critical_void_ratio: f64,
+        /// e^m = (1 − v_s^m)/v_s^m of the model.
+        min_void_ratio: f64,
+    },
+}
+
+impl std::fmt::Display for StateFlag {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StateFlag::ClusterVoidRatioBelowMinimum { critical_void_ratio, min_void_ratio } => write!(
+                f,
+                "e_cs = {critical_void_ratio:.6} < e_m = {min_void_ratio:.6}: Eq. 6.12b does not enforce \
+                 e_m <= e_cs (READING.md #10)"
+            ),
+        }
+    }
+}
+
 /// Inertial number I = γ̇d √(ρ/σz) (da Cruz et al. 2005; thesis Sec. 5.2.2).
 pub fn inertial_number<D: Scalar>(shear_velocity: D, density: f64, sigma_z: D) -> D {
     shear_velocity * (sigma_z.recip() * density).sqrt()
