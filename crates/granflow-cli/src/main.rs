@@ -8,6 +8,7 @@ mod dem;
 mod framework;
 mod incline;
 mod output;
+mod rheology_args;
 mod state;
 
 use clap::{Parser, Subcommand};
