@@ -44,9 +44,10 @@ pub enum RheologyError {
         /// Why no state exists.
         reason: String,
     },
-    /// A result came out non-finite (overflow at an extreme state).
+    /// A result came out non-finite (overflow at an extreme state), or σz underflowed to 0.
     #[error(
-        "`{name}` is not finite at void ratio e = {void_ratio}, shear velocity γ̇d = {shear_velocity} m/s"
+        "`{name}` is not a finite positive number (overflow, or underflow to 0) at void ratio \
+         e = {void_ratio}, shear velocity γ̇d = {shear_velocity} m/s"
     )]
     NonFinite {
         /// Quantity that overflowed.

@@ -14,7 +14,7 @@
 use num_dual::{Dual, implicit_derivative};
 use serde::{Deserialize, Serialize};
 
-use super::{check_flow_inputs, finite};
+use super::{check_flow_inputs, finite, finite_positive};
 use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
 use crate::error::{Result, RheologyError};
@@ -94,7 +94,7 @@ impl Louge2003 {
         let tau_f = sigma_f * self.critical_state.friction;
         let sigma_c = kt.g1(v) * t * density;
         let tau_c = kt.g2(v) * shear_velocity * t.sqrt() * density;
-        let sigma_z = finite("sigma_z", sigma_f + sigma_c, e, gd)?;
+        let sigma_z = finite_positive("sigma_z", sigma_f + sigma_c, e, gd)?;
         let tau_xz = finite("tau_xz", tau_f + tau_c, e, gd)?;
         Ok(ModelState {
             sigma_z,

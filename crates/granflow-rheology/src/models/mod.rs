@@ -26,7 +26,33 @@ pub(crate) fn finite<D: Scalar>(name: &'static str, x: D, e: f64, gd: f64) -> Re
     }
 }
 
+/// Like [`finite`], and also rejects σz ≤ 0: at extreme inputs (e.g. ρ ~ 10⁻¹³⁵ kg/m³) every part of
+/// σz can underflow to 0, and μ = τxz/σz and I = γ̇d √(ρ/σz) would then be NaN or infinite.
+pub(crate) fn finite_positive<D: Scalar>(name: &'static str, x: D, e: f64, gd: f64) -> Result<D> {
+    if x.re().is_finite() && x.re() > 0.0 {
+        Ok(x)
+    } else {
+        Err(RheologyError::NonFinite { name, void_ratio: e, shear_velocity: gd })
+    }
+}
+
 /// Smaller of two values by their real parts (for the `min(·,·)` of Eq. 6.12, 6.16, 6.17).
 pub(crate) fn min_re<D: Scalar>(a: D, b: D) -> D {
     if a.re() <= b.re() { a } else { b }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{RheologyError, Savage1998};
+
+    #[test]
+    fn underflowing_stress_is_an_error_not_a_nan_friction() {
+        // Found by the property test `arbitrary_inputs_never_panic_or_return_nan`: σz underflowed
+        // to 0 and the state was returned, with μ = 0/0.
+        let m = Savage1998 { max_solid_fraction: 0.3, ad_product: 0.001, gamma: 0.3, lambda: 0.005 };
+        match m.state(4.8e17, 1.1e-195, 3.3e-135) {
+            Err(RheologyError::NonFinite { name, .. }) => assert_eq!(name, "sigma_z"),
+            other => panic!("expected an error, got {other:?}"),
+        }
+    }
 }

@@ -9,7 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_flow_inputs, finite};
+use super::{check_flow_inputs, finite_positive};
 use crate::Scalar;
 use crate::error::{Bounds, Result, check_param, check_state};
 use crate::kinetic::{DENSEST_PACKING, solid_fraction, void_ratio};
@@ -121,7 +121,7 @@ impl MuI {
         let (e, gd) = (void_ratio_e.re(), shear_velocity.re());
         let i = self.inertial_number_for_solid_fraction(solid_fraction(void_ratio_e));
         let ratio = shear_velocity / i;
-        let sigma_z = finite("sigma_z", ratio * ratio * density, e, gd)?;
+        let sigma_z = finite_positive("sigma_z", ratio * ratio * density, e, gd)?;
         let tau_xz = sigma_z * self.friction(i);
         Ok(ModelState {
             sigma_z,

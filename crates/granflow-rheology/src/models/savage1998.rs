@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_flow_inputs, finite};
+use super::{check_flow_inputs, finite, finite_positive};
 use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
 use crate::error::{Bounds, Result, check_param, check_state};
@@ -88,7 +88,7 @@ impl Savage1998 {
         let t = finite("granular_temperature", t, e, gd)?;
         let sigma_f = self.csl().frictional_normal_stress(void_ratio_e);
         let sigma_c = v * one_2g * t * density;
-        let sigma_z = finite("sigma_z", sigma_f + sigma_c, e, gd)?;
+        let sigma_z = finite_positive("sigma_z", sigma_f + sigma_c, e, gd)?;
         let tau_xz = sigma_z * self.friction_coefficient();
         Ok(ModelState {
             sigma_z,

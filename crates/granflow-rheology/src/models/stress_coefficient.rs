@@ -32,7 +32,7 @@
 use num_dual::{Dual, implicit_derivative};
 use serde::{Deserialize, Serialize};
 
-use super::{check_flow_inputs, finite, min_re};
+use super::{check_flow_inputs, finite, finite_positive, min_re};
 use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
 use crate::error::{Bounds, Result, RheologyError, check_param};
@@ -327,7 +327,7 @@ impl StressCoefficient {
         let tau_f = self.critical_state.frictional_shear_stress(void_ratio) * c.beta2;
         let sigma_c = kt.g1(v) * t * density * c.beta3;
         let tau_c = kt.g2(v) * shear_velocity * t.sqrt() * density * c.beta1;
-        let sigma_z = finite("sigma_z", sigma_f + sigma_c, e, gd)?;
+        let sigma_z = finite_positive("sigma_z", sigma_f + sigma_c, e, gd)?;
         let tau_xz = finite("tau_xz", tau_f + tau_c, e, gd)?;
         Ok(ModelState {
             sigma_z,
