@@ -9,11 +9,15 @@
 //!   (e.g. 0.8492 < e < 0.85 at γ̇d = 10 m/s with Table 6.3). σz therefore jumps from one value to
 //!   another with no state between them; a target inside the jump has no state, and the search says
 //!   so ([`RheologyError::NoState`] naming the two sides) instead of returning the edge.
-//! - **Two branches.** Kinetic theory gives σz = ρ g1 g2/g5 (γ̇d)² in the collisional limit, which
-//!   falls with e and rises again in very dilute states (g1 g2/g5 ∝ 1/v_s as v_s → 0, Lun et al.
-//!   1984), so a target may be met twice. The returned state is the first crossing from the dense
-//!   side, where ∂σz/∂e < 0: the state a stress-controlled test settles to (on the dilute branch a
-//!   larger e raises σz, so the sample keeps expanding). Further roots are listed.
+//! - **Several branches.** Kinetic theory gives σz = ρ g1 g2/g5 (γ̇d)² in the collisional limit,
+//!   which falls with e and rises again in very dilute states (g1 g2/g5 ∝ 1/v_s as v_s → 0, Lun et
+//!   al. 1984), so a target may be met twice in e. The stress-coefficient model's σz(γ̇d) at fixed
+//!   e falls slightly as γ̇d rises just above the quasi-static boundary I*_cs (F1 turns up there), so
+//!   a target may be met twice in γ̇d. The returned state is the first *stable* crossing:
+//!   ∂σz/∂e < 0 for the void ratio (a stress-controlled sample that dilates loses stress and comes
+//!   back; on the dilute branch it would keep expanding) and ∂σz/∂γ̇d > 0 for the shear velocity
+//!   (a stress that falls as the rate rises is a negative viscosity, unstable in shear). Every other
+//!   root is listed; when only unstable roots exist the answer is an error that lists them.
 //! - **Invalid states.** Where the model has no state (e ≤ e^m, no root of Eq. 6.16) the scan
 //!   treats the point as a gap; validity edges are located by bisection so that a root next to a
 //!   gap is not lost.
@@ -45,6 +49,9 @@ pub struct InverseSearch {
     pub max_shear_velocity: f64,
     /// Grid points per decade of the bracketing scan, ≥ 4 (default 40).
     pub points_per_decade: usize,
+    /// Largest step of the void-ratio scan, > 0 (default 0.02): the logarithmic grid in e − e^m
+    /// is refined where its steps would be longer, so two roots closer than this are not missed.
+    pub max_void_ratio_step: f64,
 }
 
 impl Default for InverseSearch {
@@ -54,6 +61,7 @@ impl Default for InverseSearch {
             min_shear_velocity: 1e-9,
             max_shear_velocity: 1e4,
             points_per_decade: 40,
+            max_void_ratio_step: 0.02,
         }
     }
 }
@@ -70,32 +78,33 @@ impl InverseSearch {
             Bounds::Open,
             "m/s",
         )?;
-        check_state("points_per_decade", self.points_per_decade as f64, 4.0, 1e4, Bounds::OpenHigh, "")
+        check_state("points_per_decade", self.points_per_decade as f64, 4.0, 1e4, Bounds::OpenHigh, "")?;
+        check_state("max_void_ratio_step", self.max_void_ratio_step, 0.0, f64::INFINITY, Bounds::Open, "")
     }
 }
 
 /// The void ratio of a stress-controlled steady shear state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VoidRatioSolution<D> {
-    /// Void ratio e of the state on the dense (stress-controlled, ∂σz/∂e < 0) branch; carries the
+    /// Void ratio e of the first stable state (∂σz/∂e ≤ 0) from the dense side; carries the
     /// derivatives of the inputs σz and γ̇d.
     pub void_ratio: D,
     /// The model's state there (σz equals the target to ~10⁻¹⁴ relative).
     pub state: ModelState<D>,
-    /// Further void ratios in the search range with the same σz (the dilute branch of kinetic
-    /// theory), ascending.
+    /// Every other void ratio in the search range with the same σz (e.g. the dilute branch of
+    /// kinetic theory), ascending.
     pub other_void_ratios: Vec<f64>,
 }
 
 /// The shear velocity that gives a vertical stress at a fixed void ratio.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShearVelocitySolution<D> {
-    /// Smallest shear velocity γ̇d (m/s) with σz(e, γ̇d) = σz_target; carries the derivatives of
-    /// the inputs e and σz.
+    /// Smallest stable (∂σz/∂γ̇d ≥ 0) shear velocity γ̇d (m/s) with σz(e, γ̇d) = σz_target;
+    /// carries the derivatives of the inputs e and σz.
     pub shear_velocity: D,
     /// The model's state there.
     pub state: ModelState<D>,
-    /// Larger shear velocities in the search range with the same σz, ascending, m/s.
+    /// Every other shear velocity in the search range with the same σz, ascending, m/s.
     pub other_shear_velocities: Vec<f64>,
 }
 
@@ -111,11 +120,60 @@ struct Jump {
     r_above: f64,
 }
 
+/// How the residual crosses zero as the scanned variable grows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Slope {
+    Rising,
+    Falling,
+    /// Touches zero at a fold (tangent root).
+    Flat,
+}
+
+impl Jump {
+    fn slope(&self) -> Slope {
+        if self.r_above > self.r_below { Slope::Rising } else { Slope::Falling }
+    }
+}
+
 /// A root or a jump, in the order met.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Crossing {
-    Root(f64),
+    Root(f64, Slope),
     Jump(Jump),
+}
+
+/// The crossing a scan settles on for a wanted (stable) slope.
+enum Choice {
+    /// The first stable root, and every other root.
+    Root(f64, Vec<f64>),
+    /// A jump in the stable direction met before any stable root, and every root.
+    Jump(Jump, Vec<f64>),
+    /// Only roots of the unstable slope.
+    Unstable(Vec<f64>),
+    /// No crossing at all.
+    Nothing,
+}
+
+fn choose(crossings: &[Crossing], stable: Slope) -> Choice {
+    let roots = |skip: Option<f64>| -> Vec<f64> {
+        crossings
+            .iter()
+            .filter_map(|c| match c {
+                Crossing::Root(x, _) if Some(*x) != skip => Some(*x),
+                _ => None,
+            })
+            .collect()
+    };
+    let first = crossings.iter().find(|c| match c {
+        Crossing::Root(_, slope) => *slope == stable || *slope == Slope::Flat,
+        Crossing::Jump(j) => j.slope() == stable,
+    });
+    match first {
+        Some(Crossing::Root(x, _)) => Choice::Root(*x, roots(Some(*x))),
+        Some(Crossing::Jump(j)) => Choice::Jump(*j, roots(None)),
+        None if crossings.iter().any(|c| matches!(c, Crossing::Root(..))) => Choice::Unstable(roots(None)),
+        None => Choice::Nothing,
+    }
 }
 
 /// Result of a bracketing scan.
@@ -190,7 +248,13 @@ fn scan(grid: &[f64], f: impl Fn(f64) -> Result<f64>) -> Scan {
             continue;
         };
         if r == 0.0 {
-            crossings.push(Crossing::Root(x));
+            // On a grid point: the slope from the previous valid point (rising if it was below).
+            let slope = match last_valid {
+                Some((_, rl)) if rl < 0.0 => Slope::Rising,
+                Some((_, rl)) if rl > 0.0 => Slope::Falling,
+                _ => Slope::Flat,
+            };
+            crossings.push(Crossing::Root(x, slope));
         } else if let Some((xl, rl)) = last_valid
             && rl != 0.0
             && (rl < 0.0) != (r < 0.0)
@@ -210,7 +274,8 @@ fn scan(grid: &[f64], f: impl Fn(f64) -> Result<f64>) -> Scan {
                 let (rlo, rhi) = (eval(lo), eval(hi));
                 match (rlo, rhi) {
                     (Some(a), Some(b)) if !invalid_inside && a.abs().max(b.abs()) < ROOT_TOLERANCE => {
-                        crossings.push(Crossing::Root(if a.abs() <= b.abs() { lo } else { hi }))
+                        let slope = if high_sign { Slope::Rising } else { Slope::Falling };
+                        crossings.push(Crossing::Root(if a.abs() <= b.abs() { lo } else { hi }, slope))
                     }
                     _ => crossings.push(Crossing::Jump(Jump {
                         x_below: lo,
@@ -224,20 +289,95 @@ fn scan(grid: &[f64], f: impl Fn(f64) -> Result<f64>) -> Scan {
         last_valid = Some((x, r));
         gap_since_last = false;
     }
+    if crossings.is_empty() {
+        // A target near a fold of σz (its minimum between the dense and dilute branches of kinetic
+        // theory, say) may cross zero twice inside one grid cell, or only touch it.
+        crossings
+            .extend(hidden_roots(&pts, &mut eval).into_iter().map(|(x, slope)| Crossing::Root(x, slope)));
+    }
     Scan { crossings, range, first_error }
 }
 
-/// Logarithmic grid of `x0 + t`, t from `t_min` to `t_max`, plus the given extra points inside.
-fn log_grid(x0: f64, t_min: f64, t_max: f64, per_decade: usize, extra: &[f64]) -> Vec<f64> {
+/// Crossings hidden inside one grid cell around the point of smallest |residual| when the scan
+/// found none: the residual keeps one sign on the grid, so its extremum towards zero is located
+/// by golden-section search between the point's valid neighbours. If it changes sign there, both
+/// crossings are bisected; if it only touches zero (to [`ROOT_TOLERANCE`]), that is a root at a fold.
+fn hidden_roots(pts: &[(f64, Option<f64>)], eval: &mut impl FnMut(f64) -> Option<f64>) -> Vec<(f64, Slope)> {
+    let Some((i, r0)) = pts
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| p.1.map(|r| (i, r)))
+        .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    else {
+        return Vec::new();
+    };
+    let sign = if r0 < 0.0 { -1.0 } else { 1.0 };
+    let valid = |j: usize| pts.get(j).and_then(|p| p.1.map(|_| p.0));
+    let (a0, b0) = (i.checked_sub(1).and_then(valid).unwrap_or(pts[i].0), valid(i + 1).unwrap_or(pts[i].0));
+    // q = sign·residual is positive on the grid; minimise it.
+    let mut q = |x: f64| eval(x).map_or(f64::INFINITY, |r| sign * r);
+    let (mut a, mut b) = (a0, b0);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut qc, mut qd) = (q(c), q(d));
+    for _ in 0..200 {
+        if qc.min(qd) < 0.0 || b - a <= 4.0 * f64::EPSILON * a.abs().max(b.abs()) {
+            break;
+        }
+        if qc < qd {
+            (b, d, qd) = (d, c, qc);
+            c = b - g * (b - a);
+            qc = q(c);
+        } else {
+            (a, c, qc) = (c, d, qd);
+            d = a + g * (b - a);
+            qd = q(d);
+        }
+    }
+    let (x_min, q_min) = if qc < qd { (c, qc) } else { (d, qd) };
+    if q_min < 0.0 {
+        // The residual leaves its grid sign and comes back: first crossing away from `sign`.
+        let (down, up) =
+            if sign > 0.0 { (Slope::Falling, Slope::Rising) } else { (Slope::Rising, Slope::Falling) };
+        let mut roots = Vec::new();
+        for (lo, hi, high_negative, slope) in [(a0, x_min, true, down), (x_min, b0, false, up)] {
+            let (l, h) = bisect_to_floats(lo, hi, |m| (q(m) < 0.0) == high_negative);
+            roots.push((if q(l).abs() <= q(h).abs() { l } else { h }, slope));
+        }
+        roots
+    } else if q_min < ROOT_TOLERANCE {
+        vec![(x_min, Slope::Flat)]
+    } else {
+        Vec::new()
+    }
+}
+
+/// Logarithmic grid of `x0 + t`, t from `t_min` up to the end point `hi` (exactly, so that a
+/// target reached only at the end of the range is found), plus the given extra points inside.
+fn log_grid(x0: f64, t_min: f64, hi: f64, per_decade: usize, extra: &[f64]) -> Vec<f64> {
+    let t_max = hi - x0;
     let decades = (t_max / t_min).log10().max(0.0);
     let n = ((decades * per_decade as f64).ceil() as usize).max(2);
     let mut grid: Vec<f64> =
-        (0..=n).map(|k| x0 + t_min * 10f64.powf(decades * k as f64 / n as f64)).collect();
-    let (lo, hi) = (x0 + t_min, x0 + t_max);
+        (0..n).map(|k| x0 + t_min * 10f64.powf(decades * k as f64 / n as f64)).filter(|&x| x < hi).collect();
+    grid.push(hi);
+    let lo = x0 + t_min;
     grid.extend(extra.iter().copied().filter(|&x| x > lo && x < hi));
     grid.sort_by(f64::total_cmp);
     grid.dedup();
     grid
+}
+
+/// Splits every step of an ascending grid longer than `max_step` into equal parts.
+fn refine(grid: &mut Vec<f64>, max_step: f64) {
+    let mut out = Vec::with_capacity(grid.len());
+    for w in grid.windows(2) {
+        out.push(w[0]);
+        let parts = ((w[1] - w[0]) / max_step).ceil().min(1e6) as usize;
+        out.extend((1..parts).map(|k| w[0] + (w[1] - w[0]) * k as f64 / parts as f64));
+    }
+    out.extend(grid.last().copied());
+    *grid = out;
 }
 
 /// The float just below `x`.
@@ -311,56 +451,46 @@ impl Rheology {
         let extra: Vec<f64> =
             self.void_ratio_discontinuities().into_iter().flat_map(|d| [prev_float(d), d]).collect();
         let t_min = 1e-10 * e_min.abs().max(1.0);
-        let grid = log_grid(e_min, t_min, e_max - e_min, search.points_per_decade, &extra);
+        let mut grid = log_grid(e_min, t_min, e_max, search.points_per_decade, &extra);
+        refine(&mut grid, search.max_void_ratio_step);
         let residual = |e: f64| self.state(e, gd, density).map(|s| (s.sigma_z / target).ln());
         let sc = scan(&grid, residual);
         let what = format!("σz = {target} Pa at γ̇d = {gd} m/s ({})", self.kind());
-        let roots: Vec<f64> = sc
-            .crossings
-            .iter()
-            .filter_map(|c| match c {
-                Crossing::Root(x) => Some(*x),
-                Crossing::Jump(_) => None,
-            })
-            .collect();
-        match sc.crossings.first() {
-            Some(Crossing::Root(e)) => {
-                let e_root = *e;
-                let args = [shear_velocity, sigma_z];
+        match choose(&sc.crossings, Slope::Falling) {
+            Choice::Root(e_root, others) => {
                 let e_d: D = implicit_derivative::<_, D, [Dual<D>; 2]>(
-                    |e, p: &[Dual<D>; 2]| {
-                        self.state(e, p[0], density)
-                            .map(|s| (s.sigma_z / p[1]).ln())
-                            .unwrap_or(Dual::from(f64::NAN))
-                    },
+                    |e, p: &[Dual<D>; 2]| self.log_stress_residual(e, p[0], p[1], density),
                     e_root,
-                    &args,
+                    &[shear_velocity, sigma_z],
                 );
                 let state = self.state(e_d, shear_velocity, density)?;
-                Ok(VoidRatioSolution {
-                    void_ratio: e_d,
-                    state,
-                    other_void_ratios: roots.into_iter().skip(1).collect(),
-                })
+                Ok(VoidRatioSolution { void_ratio: e_d, state, other_void_ratios: others })
             }
-            Some(Crossing::Jump(j)) => {
+            Choice::Jump(j, others) => {
                 let mut reason = describe_jump(
-                    j,
+                    &j,
                     target,
                     "e",
                     "",
                     " (the stress-coefficient model's switch at e* and the band below e* where Eq. 6.16 \
                      has no root for F1: READING.md #6, #7)",
                 );
-                if !roots.is_empty() {
+                if !others.is_empty() {
                     reason.push_str(&format!(
-                        "; the target is met again only on the dilute branch at e = {roots:?}, where \
-                         ∂σz/∂e > 0 (not a stress-controlled state)"
+                        "; the target is met elsewhere only where ∂σz/∂e > 0 (not a stress-controlled \
+                         state), at e = {others:?}"
                     ));
                 }
                 Err(RheologyError::NoState { target: what, reason })
             }
-            None => Err(RheologyError::NoState {
+            Choice::Unstable(roots) => Err(RheologyError::NoState {
+                target: what,
+                reason: format!(
+                    "σz reaches the target only where ∂σz/∂e > 0 (the dilute branch, mechanically unstable \
+                     under stress control), at e = {roots:?}"
+                ),
+            }),
+            Choice::Nothing => Err(RheologyError::NoState {
                 target: what,
                 reason: range_reason(&sc, target, &format!("e in ({e_min}, {e_max}]")),
             }),
@@ -406,45 +536,34 @@ impl Rheology {
         let residual = |gd: f64| self.state(e, gd, density).map(|s| (s.sigma_z / target).ln());
         let sc = scan(&grid, residual);
         let what = format!("σz = {target} Pa at e = {e} ({})", self.kind());
-        let roots: Vec<f64> = sc
-            .crossings
-            .iter()
-            .filter_map(|c| match c {
-                Crossing::Root(x) => Some(*x),
-                Crossing::Jump(_) => None,
-            })
-            .collect();
-        match sc.crossings.first() {
-            Some(Crossing::Root(gd)) => {
-                let gd_root = *gd;
-                let args = [void_ratio, sigma_z];
+        match choose(&sc.crossings, Slope::Rising) {
+            Choice::Root(gd_root, others) => {
                 let gd_d: D = implicit_derivative::<_, D, [Dual<D>; 2]>(
-                    |gd, p: &[Dual<D>; 2]| {
-                        self.state(p[0], gd, density)
-                            .map(|s| (s.sigma_z / p[1]).ln())
-                            .unwrap_or(Dual::from(f64::NAN))
-                    },
+                    |gd, p: &[Dual<D>; 2]| self.log_stress_residual(p[0], gd, p[1], density),
                     gd_root,
-                    &args,
+                    &[void_ratio, sigma_z],
                 );
                 let state = self.state(void_ratio, gd_d, density)?;
-                Ok(ShearVelocitySolution {
-                    shear_velocity: gd_d,
-                    state,
-                    other_shear_velocities: roots.into_iter().skip(1).collect(),
-                })
+                Ok(ShearVelocitySolution { shear_velocity: gd_d, state, other_shear_velocities: others })
             }
-            Some(Crossing::Jump(j)) => Err(RheologyError::NoState {
+            Choice::Jump(j, _) => Err(RheologyError::NoState {
                 target: what,
                 reason: describe_jump(
-                    j,
+                    &j,
                     target,
                     "γ̇d",
                     "m/s",
                     &sc.first_error.as_ref().map(|e| format!(" ({e})")).unwrap_or_default(),
                 ),
             }),
-            None => {
+            Choice::Unstable(roots) => Err(RheologyError::NoState {
+                target: what,
+                reason: format!(
+                    "σz reaches the target only where ∂σz/∂γ̇d < 0 (a stress falling with the rate, \
+                     unstable in shear), at γ̇d = {roots:?} m/s"
+                ),
+            }),
+            Choice::Nothing => {
                 let mut reason = range_reason(&sc, target, &format!("γ̇d in [{lo}, {hi}] m/s"));
                 if let Some((rmin, _)) = sc.range
                     && rmin > 0.0
@@ -457,6 +576,18 @@ impl Rheology {
                 Err(RheologyError::NoState { target: what, reason })
             }
         }
+    }
+
+    /// ln(σz(e, γ̇d)/σz_target) in a nested dual type, for the implicit derivatives of the roots
+    /// (NaN where the model has no state, which cannot happen at a root found by the scan).
+    fn log_stress_residual<D: Scalar>(
+        &self,
+        e: Dual<D>,
+        gd: Dual<D>,
+        target: Dual<D>,
+        density: f64,
+    ) -> Dual<D> {
+        self.state(e, gd, density).map(|s| (s.sigma_z / target).ln()).unwrap_or(Dual::from(f64::NAN))
     }
 }
 
@@ -494,14 +625,19 @@ mod tests {
         let grid: Vec<f64> = (0..=60).map(|k| 0.1 * k as f64).collect();
         let sc = scan(&grid, f);
         assert_eq!(sc.crossings.len(), 3, "{:?}", sc.crossings);
-        assert!(matches!(sc.crossings[0], Crossing::Root(x) if (x - 1.0).abs() < 1e-12));
+        assert!(matches!(sc.crossings[0], Crossing::Root(x, Slope::Rising) if (x - 1.0).abs() < 1e-12));
         match sc.crossings[1] {
             Crossing::Jump(j) => {
                 assert!((j.x_below - 2.0).abs() < 1e-12 && (j.x_above - 3.0).abs() < 1e-12, "{j:?}")
             }
             other => panic!("{other:?}"),
         }
-        assert!(matches!(sc.crossings[2], Crossing::Root(x) if (x - 5.0).abs() < 1e-12));
+        assert!(matches!(sc.crossings[2], Crossing::Root(x, Slope::Rising) if (x - 5.0).abs() < 1e-12));
+        // The gap's jump falls (from +1 to −2): it is the first falling crossing.
+        assert!(matches!(choose(&sc.crossings, Slope::Falling), Choice::Jump(_, roots) if roots.len() == 2));
+        assert!(
+            matches!(choose(&sc.crossings, Slope::Rising), Choice::Root(x, others) if (x - 1.0).abs() < 1e-12 && others.len() == 1)
+        );
         // A step without a gap is a jump, located to adjacent floats.
         let step = |x: f64| -> Result<f64> { Ok(if x < 0.55 { 1.0 } else { -1.0 }) };
         let sc = scan(&grid, step);
@@ -514,9 +650,33 @@ mod tests {
     }
 
     #[test]
+    fn roots_hidden_in_one_cell_are_found() {
+        let grid: Vec<f64> = (0..=30).map(|k| 0.13 * k as f64).collect();
+        // Touches zero at x = 2 between grid points: a root at the fold.
+        let sc = scan(&grid, |x| Ok((x - 2.0) * (x - 2.0)));
+        match sc.crossings.as_slice() {
+            [Crossing::Root(x, Slope::Flat)] => assert!((x - 2.0).abs() < 1e-4, "{x}"),
+            other => panic!("{other:?}"),
+        }
+        // Dips below zero between 1.98 and 2.02, inside the cell (1.95, 2.08): both roots.
+        let sc = scan(&grid, |x| Ok((x - 1.98) * (x - 2.02)));
+        match sc.crossings.as_slice() {
+            [Crossing::Root(a, Slope::Falling), Crossing::Root(b, Slope::Rising)] => {
+                assert!((a - 1.98).abs() < 1e-12 && (b - 2.02).abs() < 1e-12, "{a} {b}")
+            }
+            other => panic!("{other:?}"),
+        }
+        // A minimum above zero is no root.
+        assert!(scan(&grid, |x| Ok((x - 2.0) * (x - 2.0) + 1e-6)).crossings.is_empty());
+        let mut g = vec![0.0, 1.0, 1.05];
+        refine(&mut g, 0.3);
+        assert_eq!(g, vec![0.0, 0.25, 0.5, 0.75, 1.0, 1.05]);
+    }
+
+    #[test]
     fn log_grid_includes_extra_points_and_ends() {
-        let g = log_grid(0.5, 1e-3, 10.0, 10, &[0.85, 100.0]);
-        assert!((g[0] - 0.501).abs() < 1e-15 && (g.last().unwrap() - 10.5).abs() < 1e-12);
+        let g = log_grid(0.5, 1e-3, 10.5, 10, &[0.85, 100.0]);
+        assert!((g[0] - 0.501).abs() < 1e-15 && *g.last().unwrap() == 10.5);
         assert!(g.contains(&0.85) && !g.contains(&100.0));
         assert!(g.windows(2).all(|w| w[0] < w[1]));
         assert!(prev_float(0.85) < 0.85 && prev_float(0.85) > 0.85 - 1e-15);
