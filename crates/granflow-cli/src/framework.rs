@@ -22,10 +22,16 @@ pub struct Args {
     #[command(flatten)]
     pub params: ModelArgs,
     /// Void ratios: START:END:STEP (END included when on the grid), or a comma-separated list.
-    #[arg(long, value_name = "START:END:STEP")]
+    #[arg(long, value_name = "START:END:STEP", allow_hyphen_values = true)]
     pub void_ratio: String,
     /// Characteristic shear velocities γ̇d in m/s, comma-separated (each > 0).
-    #[arg(long, value_delimiter = ',', required = true, value_name = "GD[,GD2…]")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        required = true,
+        value_name = "GD[,GD2…]",
+        allow_negative_numbers = true
+    )]
     pub shear_velocity: Vec<f64>,
     /// Output folder (created if needed).
     #[arg(long, value_name = "DIR")]

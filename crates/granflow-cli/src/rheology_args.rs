@@ -26,11 +26,11 @@ pub struct ModelArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub params: Option<PathBuf>,
     /// Particle density ρ in kg/m³.
-    #[arg(long, default_value_t = 1095.0, value_name = "KG_PER_M3")]
+    #[arg(long, default_value_t = 1095.0, value_name = "KG_PER_M3", allow_negative_numbers = true)]
     pub density: f64,
     /// Mean particle diameter d in m; the states depend on γ̇d only (READING.md #13), d converts
     /// γ̇d to the shear rate γ̇ = γ̇d/d reported beside it.
-    #[arg(long, default_value_t = 0.04, value_name = "M")]
+    #[arg(long, default_value_t = 0.04, value_name = "M", allow_negative_numbers = true)]
     pub diameter: f64,
 }
 

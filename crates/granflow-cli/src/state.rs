@@ -15,14 +15,14 @@ pub struct Args {
     #[command(flatten)]
     pub params: ModelArgs,
     /// Void ratio e (dimensionless, above the model's minimum e_m = (1 − v_s^m)/v_s^m).
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
     pub void_ratio: Option<f64>,
     /// Characteristic shear velocity γ̇d in m/s (> 0).
-    #[arg(long, value_name = "M_PER_S")]
+    #[arg(long, value_name = "M_PER_S", allow_negative_numbers = true)]
     pub shear_velocity: Option<f64>,
     /// Vertical normal stress σz in Pa: with --shear-velocity, solves for the void ratio of a
     /// stress-controlled test; with --void-ratio, for the shear velocity.
-    #[arg(long, value_name = "PA")]
+    #[arg(long, value_name = "PA", allow_negative_numbers = true)]
     pub sigma_z: Option<f64>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
@@ -78,16 +78,40 @@ pub fn evaluate(args: &Args) -> anyhow::Result<String> {
             .push(format!("other {what}s with the same sigma_z (dilute or unstable branch): {others:?}"));
     }
     if args.json {
-        let mut v = serde_json::to_value(&rec).context("serialising the state")?;
-        if let Some(obj) = v.as_object_mut() {
-            obj.insert("preset".into(), p.preset.clone().into());
-            obj.insert("source".into(), set.source.clone().into());
-            obj.insert("density".into(), rho.into());
-            obj.insert("diameter".into(), d.into());
-        }
-        return serde_json::to_string(&v).context("serialising the state");
+        let json =
+            StateJson { record: &rec, preset: &p.preset, source: &set.source, density: rho, diameter: d };
+        return serde_json::to_string(&json).context("serialising the state");
     }
     Ok(table(&rec, &p.preset, &set.source, rho, d))
+}
+
+/// The JSON object of `granflow state --json`: the record's keys, then the inputs.
+#[derive(serde::Serialize)]
+struct StateJson<'a> {
+    #[serde(flatten)]
+    record: &'a StateRecord,
+    preset: &'a str,
+    source: &'a str,
+    density: f64,
+    diameter: f64,
+}
+
+/// A number with 7 significant digits, in plain notation between 10⁻³ and 10⁶.
+fn sig(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-3..1e6).contains(&a) {
+        let digits = (6 - a.log10().floor() as i32).clamp(0, 12) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+    } else {
+        format!("{v:.6e}")
+    }
+}
+
+/// Pads `s` to `width` visible characters (combining marks such as the dot of γ̇ take no column).
+fn pad(s: &str, width: usize) -> String {
+    let visible = s.chars().filter(|c| !('\u{0300}'..='\u{036f}').contains(c)).count();
+    format!("{s}{}", " ".repeat(width.saturating_sub(visible)))
 }
 
 /// The human-readable table.
@@ -95,7 +119,8 @@ fn table(r: &StateRecord, preset: &str, source: &str, rho: f64, d: f64) -> Strin
     let mut out = String::new();
     let mut line = |name: &str, value: Option<f64>, unit: &str| {
         if let Some(v) = value {
-            out.push_str(&format!("{name:<22} {v:<14.6e} {unit}\n"));
+            out.push_str(format!("{} {} {unit}", pad(name, 22), pad(&sig(v), 14)).trim_end());
+            out.push('\n');
         }
     };
     line("void ratio e", Some(r.e), "");
@@ -120,11 +145,25 @@ fn table(r: &StateRecord, preset: &str, source: &str, rho: f64, d: f64) -> Strin
     if let Some(regime) = r.regime {
         let share =
             r.collisional_share.map(|s| format!(" (collisional share of σz {s:.4})")).unwrap_or_default();
-        out.push_str(&format!("{:<22} {regime}{share}\n", "regime"));
+        out.push_str(&format!("{} {regime}{share}\n", pad("regime", 22)));
     }
     for n in &r.notes {
         out.push_str(&format!("note: {n}\n"));
     }
     head.push_str(out.trim_end());
     head
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_and_padding_read_well() {
+        assert_eq!(sig(0.75), "0.75");
+        assert_eq!(sig(31125.846270808986), "31125.85");
+        assert_eq!(sig(2.5e-5), "2.500000e-5");
+        assert_eq!(sig(1.2e7), "1.200000e7");
+        assert_eq!(pad("γ̇d", 4), "γ̇d  ");
+    }
 }
