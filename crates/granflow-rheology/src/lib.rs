@@ -32,7 +32,7 @@ use std::str::FromStr;
 use num_dual::DualNum;
 use serde::{Deserialize, Serialize};
 
-pub use critical_state::{Cibl, CriticalStateLine};
+pub use critical_state::{Cibl, CiblFit, CriticalStateLine, CslFit, LineFit, ShearPoint};
 pub use error::{Result, RheologyError};
 pub use inverse::{InverseSearch, ShearVelocitySolution, VoidRatioSolution};
 pub use kinetic::KineticParams;
