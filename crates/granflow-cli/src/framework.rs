@@ -144,7 +144,7 @@ pub fn write_framework(args: &Args) -> anyhow::Result<String> {
             table.row(rec.csv_cells())?;
             rows += 1;
             invalid += usize::from(!rec.is_valid());
-            flagged += usize::from(rec.is_valid() && rec.notes.iter().any(|n| n.contains("READING.md #10")));
+            flagged += usize::from(rec.flags > 0);
         }
         let stem = format!("framework-{}", kind.name());
         let figure = figure(*kind, model, &set, &records, &args.shear_velocity);

@@ -262,6 +262,10 @@ pub struct StateRecord {
     pub beta3: Option<f64>,
     /// Why cells are empty, and flags on valid states (READING.md #10).
     pub notes: Vec<String>,
+    /// Number of [`granflow_rheology::StateFlag`]s raised on the state (not serialised; they are
+    /// in `notes`).
+    #[serde(skip)]
+    pub flags: usize,
 }
 
 /// Header of `framework.csv` (issue 2).
@@ -306,6 +310,7 @@ impl StateRecord {
             beta2: None,
             beta3: None,
             notes: Vec::new(),
+            flags: 0,
         }
     }
 
@@ -344,7 +349,9 @@ impl StateRecord {
                 model.kind()
             )),
         }
-        self.notes.extend(model.flags(s).iter().map(|f| f.to_string()));
+        let flags = model.flags(s);
+        self.flags = flags.len();
+        self.notes.extend(flags.iter().map(|f| f.to_string()));
     }
 
     /// The CSV cells in the order of [`CSV_HEADER`].
