@@ -18,7 +18,7 @@
 //! Eq. 6.2): KT is above every point: +3.5 % (B) and +0.7 % (C) at σz ≈ 1 kPa, +14.9 % (D),
 //! +12.4 % (E), +11.3 % (F) at σz ≈ 25 kPa (+3.2 % for the experiment A). Kinetic theory has no
 //! stress-level dependence at fixed e, while the DEM's Sa⁻¹ at e ≈ 0.99 falls by ~10 % from 1 to
-//! 25 kPa. With the DEM's own ε = 0.75 the theory would be 20–28 % *below* the points.
+//! 25 kPa. With the DEM's own ε = 0.75 the theory would be 17–28 % *below* the points.
 
 mod common;
 
