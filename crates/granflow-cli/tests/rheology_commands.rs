@@ -25,6 +25,17 @@ fn fails(args: &[&str]) -> String {
 
 const SC: [&str; 4] = ["--model", "stress-coefficient", "--preset", "table-6.3"];
 
+/// The words of a command line (no argument here contains a space).
+fn words(line: &str) -> Vec<&str> {
+    line.split_whitespace().collect()
+}
+
+/// Parses the one JSON object a command printed.
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", stderr(o));
+    serde_json::from_str(stdout(o).trim()).expect("one JSON object")
+}
+
 #[test]
 fn state_json_has_the_issue_keys_and_the_model_parts() {
     let mut args = vec!["state"];
@@ -49,35 +60,14 @@ fn state_json_has_the_issue_keys_and_the_model_parts() {
 
 #[test]
 fn state_json_of_models_without_coefficients_or_temperature() {
-    let o = granflow(&[
-        "state",
-        "--model",
-        "savage1982",
-        "--preset",
-        "table-6.1",
-        "--void-ratio",
-        "0.9",
-        "--shear-velocity",
-        "1",
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).expect("json");
+    let v = json(&granflow(&words(
+        "state --model savage1982 --preset table-6.1 --void-ratio 0.9 --shear-velocity 1 --json",
+    )));
     assert!(v.get("F1").is_none() && v.get("beta3").is_none() && v["T"].as_f64().unwrap() > 0.0);
     assert_eq!(v["regime"], "collisional");
-    let o = granflow(&[
-        "state",
-        "--model",
-        "mu-i",
-        "--preset",
-        "jop-2006",
-        "--void-ratio",
-        "0.8",
-        "--shear-velocity",
-        "1",
-        "--json",
-    ]);
-    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).expect("json");
+    let v = json(&granflow(&words(
+        "state --model mu-i --preset jop-2006 --void-ratio 0.8 --shear-velocity 1 --json",
+    )));
     assert!(v["T"].is_null(), "{v}");
     assert!(v["notes"].to_string().contains("no granular temperature"));
 }
@@ -86,16 +76,7 @@ fn state_json_of_models_without_coefficients_or_temperature() {
 fn state_table_and_inverse() {
     let mut args = vec!["state"];
     args.extend(SC);
-    args.extend([
-        "--void-ratio",
-        "0.75",
-        "--shear-velocity",
-        "0.443",
-        "--density",
-        "2650",
-        "--diameter",
-        "0.001",
-    ]);
+    args.extend(words("--void-ratio 0.75 --shear-velocity 0.443 --density 2650 --diameter 0.001"));
     let o = granflow(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
@@ -103,158 +84,47 @@ fn state_table_and_inverse() {
     assert!(rate.contains(" 443 ") && rate.contains("d = 0.001 m"), "{rate}");
     assert!(out.contains("sigma_z") && out.contains("F1") && out.contains("regime"), "{out}");
     // Stress-controlled: σz and γ̇d give back e.
-    let o = granflow(&[
-        "state",
-        "--model",
-        "savage1982",
-        "--preset",
-        "table-6.1",
-        "--void-ratio",
-        "0.8",
-        "--shear-velocity",
-        "1",
-        "--json",
-    ]);
-    let sigma = serde_json::from_str::<serde_json::Value>(stdout(&o).trim()).expect("json")["sigma_z"]
-        .as_f64()
-        .unwrap();
-    let sigma = format!("{sigma}");
-    let o = granflow(&[
-        "state",
-        "--model",
-        "savage1982",
-        "--preset",
-        "table-6.1",
-        "--sigma-z",
-        &sigma,
-        "--shear-velocity",
-        "1",
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let e =
-        serde_json::from_str::<serde_json::Value>(stdout(&o).trim()).expect("json")["e"].as_f64().unwrap();
+    let s82 = "state --model savage1982 --preset table-6.1";
+    let sigma =
+        json(&granflow(&words(&format!("{s82} --void-ratio 0.8 --shear-velocity 1 --json"))))["sigma_z"]
+            .as_f64()
+            .unwrap();
+    let v = json(&granflow(&words(&format!("{s82} --sigma-z {sigma} --shear-velocity 1 --json"))));
+    let e = v["e"].as_f64().unwrap();
     assert!((e - 0.8).abs() < 1e-10, "{e}");
     // A target inside the jump at e* says so.
     let mut args = vec!["state"];
     args.extend(SC);
-    args.extend(["--sigma-z", "7.9", "--shear-velocity", "0.0247"]);
+    args.extend(words("--sigma-z 7.9 --shear-velocity 0.0247"));
     let err = fails(&args);
     assert!(err.contains("jumps"), "{err}");
 }
 
 #[test]
 fn bad_state_input_is_a_clear_error() {
-    let cases: [(&[&str], &str); 7] = [
+    let s82 = "state --model savage1982 --preset table-6.1";
+    for (line, needle) in [
+        (format!("{s82} --void-ratio 0.5 --shear-velocity 1"), "void_ratio"),
+        (format!("{s82} --void-ratio 0.8 --shear-velocity -1"), "shear_velocity"),
+        (format!("{s82} --void-ratio 0.8 --shear-velocity 1 --density -3"), "--density"),
+        (format!("{s82} --void-ratio 0.8 --shear-velocity 1 --diameter 0"), "--diameter"),
+        (format!("{s82} --void-ratio 0.8"), "exactly two"),
         (
-            &[
-                "state",
-                "--model",
-                "savage1982",
-                "--preset",
-                "table-6.1",
-                "--void-ratio",
-                "0.5",
-                "--shear-velocity",
-                "1",
-            ],
-            "void_ratio",
-        ),
-        (
-            &[
-                "state",
-                "--model",
-                "savage1982",
-                "--preset",
-                "table-6.1",
-                "--void-ratio",
-                "0.8",
-                "--shear-velocity",
-                "-1",
-            ],
-            "shear_velocity",
-        ),
-        (
-            &[
-                "state",
-                "--model",
-                "savage1982",
-                "--preset",
-                "table-6.1",
-                "--void-ratio",
-                "0.8",
-                "--shear-velocity",
-                "1",
-                "--density",
-                "-3",
-            ],
-            "--density",
-        ),
-        (
-            &[
-                "state",
-                "--model",
-                "savage1982",
-                "--preset",
-                "table-6.1",
-                "--void-ratio",
-                "0.8",
-                "--shear-velocity",
-                "1",
-                "--diameter",
-                "0",
-            ],
-            "--diameter",
-        ),
-        (
-            &[
-                "state",
-                "--model",
-                "savage9",
-                "--preset",
-                "table-6.1",
-                "--void-ratio",
-                "0.8",
-                "--shear-velocity",
-                "1",
-            ],
+            "state --model savage9 --preset table-6.1 --void-ratio 0.8 --shear-velocity 1".into(),
             "valid models",
         ),
         (
-            &[
-                "state",
-                "--model",
-                "savage1982",
-                "--preset",
-                "table-7",
-                "--void-ratio",
-                "0.8",
-                "--shear-velocity",
-                "1",
-            ],
+            "state --model savage1982 --preset table-7 --void-ratio 0.8 --shear-velocity 1".into(),
             "valid presets",
         ),
         (
-            &[
-                "state",
-                "--model",
-                "louge2003",
-                "--preset",
-                "table-6.2",
-                "--void-ratio",
-                "0.8",
-                "--shear-velocity",
-                "1",
-            ],
+            "state --model louge2003 --preset table-6.2 --void-ratio 0.8 --shear-velocity 1".into(),
             "restitution",
         ),
-    ];
-    for (args, needle) in cases {
-        let err = fails(args);
-        assert!(err.contains(needle), "{args:?}: {err}");
+    ] {
+        let err = fails(&words(&line));
+        assert!(err.contains(needle), "{line}: {err}");
     }
-    let err = fails(&["state", "--model", "savage1982", "--preset", "table-6.1", "--void-ratio", "0.8"]);
-    assert!(err.contains("exactly two"), "{err}");
 }
 
 #[test]
@@ -262,34 +132,21 @@ fn params_file_overrides_the_preset_and_rejects_unknown_keys() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("p.toml");
     let path = p.to_str().expect("utf-8 path");
-    let run = |extra: &[&str]| {
-        let mut args = vec![
-            "state",
-            "--model",
-            "savage1982",
-            "--preset",
-            "table-6.1",
-            "--void-ratio",
-            "0.8",
-            "--shear-velocity",
-            "1",
-            "--json",
-        ];
-        args.extend(extra);
-        granflow(&args)
+    let run = |extra: &str| {
+        granflow(&words(&format!(
+            "state --model savage1982 --preset table-6.1 --void-ratio 0.8 --shear-velocity 1 --json {extra}"
+        )))
     };
-    let base: serde_json::Value = serde_json::from_str(stdout(&run(&[])).trim()).expect("json");
+    let base = json(&run(""));
     std::fs::write(&p, "restitution = 0.75\n[critical_state]\nfriction = 0.5\n").expect("write");
-    let o = run(&["--params", path]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).expect("json");
+    let v = json(&run(&format!("--params {path}")));
     assert_ne!(v["sigma_z"], base["sigma_z"]);
     assert!(v["source"].as_str().unwrap().contains("overrides"));
     std::fs::write(&p, "restitutoin = 0.75\n").expect("write");
-    let err = stderr(&run(&["--params", path]));
+    let err = stderr(&run(&format!("--params {path}")));
     assert!(err.contains("restitutoin") && err.contains("p.toml"), "{err}");
     std::fs::write(&p, "restitution = 1.5\n").expect("write");
-    let err = stderr(&run(&["--params", path]));
+    let err = stderr(&run(&format!("--params {path}")));
     assert!(err.contains("restitution") && err.contains("(0, 1]"), "{err}");
 }
 
@@ -301,19 +158,11 @@ fn read(dir: &Path, name: &str) -> String {
 fn framework_writes_the_csv_json_and_the_four_plane_figures() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("fw");
-    let o = granflow(&[
-        "framework",
-        "--model",
-        "stress-coefficient,savage1982,mu-i",
-        "--preset",
-        "table-6.3",
-        "--void-ratio",
-        "0.60:1.30:0.01",
-        "--shear-velocity",
-        "0.0247,0.247,1",
-        "--out",
-        out.to_str().expect("path"),
-    ]);
+    let o = granflow(&words(&format!(
+        "framework --model stress-coefficient,savage1982,mu-i --preset table-6.3 --void-ratio 0.60:1.30:0.01 \
+         --shear-velocity 0.0247,0.247,1 --out {}",
+        out.to_str().expect("path")
+    )));
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = read(&out, "framework.csv");
     let mut lines = csv.lines();
@@ -354,23 +203,10 @@ fn bad_framework_input_is_a_clear_error() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("x");
     let out = out.to_str().expect("path");
-    let base = |vr: &str, gd: &str| {
-        vec![
-            "framework",
-            "--model",
-            "savage1982",
-            "--preset",
-            "table-6.1",
-            "--void-ratio",
-            vr,
-            "--shear-velocity",
-            gd,
-            "--out",
-            out,
-        ]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>()
+    let line = |vr: &str, gd: &str| {
+        format!(
+            "framework --model savage1982 --preset table-6.1 --void-ratio {vr} --shear-velocity {gd} --out {out}"
+        )
     };
     for (vr, gd, needle) in [
         ("0.6:1.3:0", "1", "STEP"),
@@ -378,8 +214,8 @@ fn bad_framework_input_is_a_clear_error() {
         ("0.6:x:0.01", "1", "not a number"),
         ("0.6:1.3:0.01", "1,-2", "--shear-velocity"),
     ] {
-        let args = base(vr, gd);
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let line = line(vr, gd);
+        let args = words(&line);
         let err = fails(&args);
         assert!(err.contains(needle), "{vr} {gd}: {err}");
     }

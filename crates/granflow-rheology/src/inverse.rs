@@ -426,12 +426,12 @@ impl Rheology {
     }
 
     /// The void ratio e with σz(e, γ̇d) = `sigma_z` (Pa) at shear velocity γ̇d (m/s) and particle
-    /// density ρ (kg/m³): the first crossing from the dense side (see the module docs), with
-    /// further crossings in `other_void_ratios`.
+    /// density ρ (kg/m³): the first stable crossing (∂σz/∂e ≤ 0) from the dense side (see the
+    /// module docs), with every other crossing in `other_void_ratios`.
     ///
     /// Errors: invalid inputs (σz, γ̇d, ρ ≤ 0 or not finite, invalid parameters) name the quantity;
     /// [`RheologyError::NoState`] when σz is outside the range the model reaches at this γ̇d
-    /// (the message gives that range) or falls in a jump of σz(e).
+    /// (the message gives that range), falls in a jump of σz(e), or is met only where ∂σz/∂e > 0.
     pub fn void_ratio_at_stress_in<D: Scalar>(
         &self,
         sigma_z: D,
@@ -508,12 +508,14 @@ impl Rheology {
         self.shear_velocity_at_stress_in(void_ratio, sigma_z, density, &InverseSearch::default())
     }
 
-    /// The smallest shear velocity γ̇d (m/s) with σz(e, γ̇d) = `sigma_z` (Pa) at void ratio e and
-    /// particle density ρ (kg/m³), searched on [min_shear_velocity, max_shear_velocity].
+    /// The smallest stable (∂σz/∂γ̇d ≥ 0) shear velocity γ̇d (m/s) with σz(e, γ̇d) = `sigma_z` (Pa)
+    /// at void ratio e and particle density ρ (kg/m³), searched on [min_shear_velocity,
+    /// max_shear_velocity]; every other crossing is in `other_shear_velocities`.
     ///
     /// Errors: invalid inputs name the quantity; [`RheologyError::NoState`] when σz is below the
     /// model's rate-independent stress at this e (the quasi-static limit γ̇d → 0⁺ of the frictional
-    /// models: σz ≥ σz^f(e)), above what the search range reaches, or in a jump.
+    /// models: σz ≥ σz^f(e)), above what the search range reaches, in a jump, or met only where
+    /// ∂σz/∂γ̇d < 0.
     pub fn shear_velocity_at_stress_in<D: Scalar>(
         &self,
         void_ratio: D,
