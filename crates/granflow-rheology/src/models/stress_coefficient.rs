@@ -82,6 +82,20 @@ struct F1Eval<T> {
     x: T,
 }
 
+/// The F1-independent factors of Eq. 6.16 at one state (see `StressCoefficient::f1_factors`).
+struct F1Factors<T> {
+    e: T,
+    v: T,
+    gd: T,
+    beta1: T,
+    tau_f: T,
+    g5: T,
+    g2_c: T,
+    tau_kc: T,
+    /// g2 · min(g5(e*), g5)^{1/9} · (ρ(γ̇d)²)^{2/3}.
+    denominator: T,
+}
+
 /// Grid on which the smallest root of Eq. 6.16 is bracketed: 4 points a decade on [1e-14, 1e-2],
 /// then steps of 0.005 up to 1 − 1e-9.
 fn f1_grid() -> impl Iterator<Item = f64> {
@@ -146,26 +160,40 @@ impl StressCoefficient {
         (-f1 + 1.0) * ((e - e_cs) * (std::f64::consts::LN_10 / self.critical_state.lambda)).exp()
     }
 
-    /// Residual of Eq. 6.16 (RHS − β1) and X at a trial F1, generic so that the same code serves
-    /// the f64 scan and the implicit derivative.
-    fn f1_eval<T: Scalar>(&self, f1: T, e: T, gd: T, density: f64) -> F1Eval<T> {
+    /// The factors of Eq. 6.16 that do not depend on F1, at (e, γ̇d): computed once per state,
+    /// because the root scan evaluates the residual at up to ~300 trial F1 and these factors hold
+    /// the costly kinetic functions. Every operation is the one [`Self::f1_eval`] performed before
+    /// the factors were hoisted, in the same order, so the results are bitwise unchanged.
+    fn f1_factors<T: Scalar>(&self, e: T, gd: T, density: f64) -> F1Factors<T> {
         let kt = &self.kinetic;
         let v = solid_fraction(e);
         let v_star = T::from(self.random_loose_solid_fraction());
         let beta1 = self.beta1(e, gd);
-        let e_cs = self.critical_void_ratio(f1, v);
-        let beta2 = self.beta2(f1, e, e_cs);
         let tau_f = self.critical_state.frictional_shear_stress(e);
         let (g2, g5) = (kt.g2(v), kt.g5(v));
         let g2_c = min_re(kt.g2(v_star), g2);
         let g5_c = min_re(kt.g5(v_star), g5);
         // β1 τ^{k/c} with T of Eq. 6.14: β1^{3/2} ρ g2^{3/2} g5^{-1/2} (γ̇d)².
         let tau_kc = (beta1 * g2).powf(1.5) / g5.sqrt() * gd * gd * density;
-        let tau = beta2 * tau_f + tau_kc;
-        let x = gd * tau * density.sqrt() - beta2 * tau_f * self.quasi_static_inertial_number * tau.sqrt();
-        let rhs = (f1.powf(2.0 / 3.0) * g2_c * g5).cbrt() * x.powf(4.0 / 9.0)
-            / (g2 * g5_c.powf(1.0 / 9.0) * (gd * gd * density).powf(2.0 / 3.0));
-        F1Eval { residual: rhs - beta1, x }
+        let denominator = g2 * g5_c.powf(1.0 / 9.0) * (gd * gd * density).powf(2.0 / 3.0);
+        F1Factors { e, v, gd, beta1, tau_f, g5, g2_c, tau_kc, denominator }
+    }
+
+    /// Residual of Eq. 6.16 (RHS − β1) and X at a trial F1, from the factors of the state.
+    fn f1_eval_with<T: Scalar>(&self, c: &F1Factors<T>, f1: T, density: f64) -> F1Eval<T> {
+        let e_cs = self.critical_void_ratio(f1, c.v);
+        let beta2 = self.beta2(f1, c.e, e_cs);
+        let tau = beta2 * c.tau_f + c.tau_kc;
+        let x =
+            c.gd * tau * density.sqrt() - beta2 * c.tau_f * self.quasi_static_inertial_number * tau.sqrt();
+        let rhs = (f1.powf(2.0 / 3.0) * c.g2_c * c.g5).cbrt() * x.powf(4.0 / 9.0) / c.denominator;
+        F1Eval { residual: rhs - c.beta1, x }
+    }
+
+    /// Residual of Eq. 6.16 (RHS − β1) and X at a trial F1, generic so that the same code serves
+    /// the f64 scan and the implicit derivative.
+    fn f1_eval<T: Scalar>(&self, f1: T, e: T, gd: T, density: f64) -> F1Eval<T> {
+        self.f1_eval_with(&self.f1_factors(e, gd, density), f1, density)
     }
 
     /// The smallest root F1 ∈ (0, 1) of Eq. 6.16 at (e, γ̇d) for e < e*, in f64.
@@ -181,7 +209,8 @@ impl StressCoefficient {
         shear_velocity: f64,
         density: f64,
     ) -> Result<f64> {
-        let eval = |f1: f64| self.f1_eval(f1, void_ratio, shear_velocity, density);
+        let factors = self.f1_factors(void_ratio, shear_velocity, density);
+        let eval = |f1: f64| self.f1_eval_with(&factors, f1, density);
         let no_root =
             |reason: String| RheologyError::NoCollisionalFraction { void_ratio, shear_velocity, reason };
         // (F1, G) of the last two grid points, for local-maximum detection.
