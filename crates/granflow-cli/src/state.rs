@@ -51,13 +51,14 @@ pub fn evaluate(args: &Args) -> anyhow::Result<String> {
         (None, Some(gd), Some(s)) => {
             positive("--sigma-z", s, "Pa")?;
             let sol = model.void_ratio_at_stress(s, gd, rho).context("solving for the void ratio")?;
-            solved = Some(("void ratio", sol.other_void_ratios.clone(), sol.void_ratio, gd));
+            solved = Some(("void ratios", sol.other_void_ratios.clone(), sol.void_ratio, gd));
             sol.state
         }
         (Some(e), None, Some(s)) => {
             positive("--sigma-z", s, "Pa")?;
             let sol = model.shear_velocity_at_stress(e, s, rho).context("solving for the shear velocity")?;
-            solved = Some(("shear velocity", sol.other_shear_velocities.clone(), e, sol.shear_velocity));
+            solved =
+                Some(("shear velocities (m/s)", sol.other_shear_velocities.clone(), e, sol.shear_velocity));
             sol.state
         }
         _ => bail!(
@@ -74,8 +75,9 @@ pub fn evaluate(args: &Args) -> anyhow::Result<String> {
     if let Some((what, others, ..)) = &solved
         && !others.is_empty()
     {
-        rec.notes
-            .push(format!("other {what}s with the same sigma_z (dilute or unstable branch): {others:?}"));
+        rec.notes.push(format!(
+            "other {what} with the same sigma_z (another branch; see docs/models.md, inverses): {others:?}"
+        ));
     }
     if args.json {
         let json =

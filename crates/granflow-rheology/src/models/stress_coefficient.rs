@@ -220,9 +220,17 @@ impl StressCoefficient {
         for f1 in f1_grid() {
             let F1Eval { residual: g, x } = eval(f1);
             if x.is_nan() || x <= 0.0 || !g.is_finite() {
+                let found = if best.is_finite() {
+                    format!("largest RHS − β1 found: {best:.4e}")
+                } else {
+                    // X ≤ 0 as F1 → 0 means γ̇d √(ρ/τxz) < I*_cs (β2 → 1, τxz ≈ τf there).
+                    "already at the smallest trial F1: γ̇d is below the quasi-static–intermediate \
+                     boundary I*_cs"
+                        .to_string()
+                };
                 return Err(no_root(format!(
                     "X = √ρ·γ̇d·τxz − β2·τf·I*·√τxz is not positive from F1 = {f1:.4e} on, before the \
-                     right-hand side reaches β1 (largest RHS − β1 found: {best:.4e})"
+                     right-hand side reaches β1 ({found})"
                 )));
             }
             best = best.max(g);
