@@ -1,10 +1,591 @@
-//! `granflow incline`: steady fully developed inclined flow (issue: incline solver).
+//! `granflow incline`: steady fully developed inclined flow (thesis Sec. 6.4) from a TOML config.
+//!
+//! Writes, into `--out DIR`:
+//! - `profile.csv`: one row per node, header
+//!   `Z,v_s,u_hat,T_hat,F1,beta1,beta2,beta3,regime` followed by SI columns (see [`PROFILE_HEADER`]);
+//! - `summary.json`: convergence (`converged`, `iterations`, `residual_max` = R1,
+//!   `residual_scaled` = R2), `slip_velocity_hat`, `surface_velocity_hat`, `wall_seconds` and more;
+//! - `profiles.png` and `profiles.svg`: v_s, û, T̂ and F1 against Z (like thesis Figs. 6.8–6.10),
+//!   with the points of `--compare FILE.csv` overlaid.
+//!
+//! An unconverged solve is never written as `profile.csv`: the command writes `summary.json`
+//! (with `"converged": false`) and the last iterate as `unconverged_last_iterate.csv`, removes a
+//! stale `profile.csv`/`profiles.*` from an earlier run, and exits non-zero with the diagnostic.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use granflow_incline::{
+    Boundary, FlowModel, Geometry, GuessProfile, InclineProblem, Profile, SolveResult, SolverOptions, solve,
+};
+use granflow_plot::{Figure, Marker, Panel, Series};
+use granflow_rheology::presets::{PRESET_NAMES, preset};
+use granflow_rheology::{ModelKind, MuI};
+use serde::{Deserialize, Serialize};
+
+use crate::output::{CsvTable, cell, create_out_dir, read_toml, write_json};
 
 /// Flags of `granflow incline`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The case: a TOML file with [rheology], [geometry], [boundary] and optional [solver]
+    /// tables (see docs/incline.md and examples/incline/).
+    pub config: PathBuf,
+    /// Output folder (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Measured profile points to overlay on profiles.png: a CSV with a column `Z` and any of
+    /// `v_s`, `u_hat`, `T_hat`, `F1` (dimensionless as in profile.csv; empty cells are skipped).
+    #[arg(long)]
+    pub compare: Option<PathBuf>,
+}
+
+/// The config file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The model and its parameters.
+    pub rheology: RheologyConfig,
+    /// Layer and material.
+    pub geometry: GeometryConfig,
+    /// Base (ignored by μ(I), whose base is no-slip).
+    pub boundary: Option<BoundaryConfig>,
+    /// Solver settings.
+    #[serde(default)]
+    pub solver: SolverConfig,
+}
+
+/// `[rheology]`: a model, a named parameter set and overrides of single parameters.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RheologyConfig {
+    /// `stress-coefficient`, `savage1982`, `louge2003` or `mu-i`.
+    pub model: ModelKind,
+    /// A parameter set of granflow-rheology (`table-6.4`, `table-6.5`, `table-6.6`, …, `jop-2006`).
+    pub preset: String,
+    /// Single parameters replacing the preset's.
+    #[serde(default)]
+    pub overrides: Overrides,
+}
+
+/// `[rheology.overrides]`: every key optional; units as documented in docs/incline.md.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Overrides {
+    /// v_s^m.
+    pub max_solid_fraction: Option<f64>,
+    /// ε (particle–particle).
+    pub restitution: Option<f64>,
+    /// Γ of the CSL.
+    pub gamma: Option<f64>,
+    /// λ of the CSL.
+    pub lambda: Option<f64>,
+    /// φ_cs in degrees (μ_cs = tan φ_cs).
+    pub friction_angle_deg: Option<f64>,
+    /// e*.
+    pub random_loose_void_ratio: Option<f64>,
+    /// I*_cs.
+    pub quasi_static_inertial_number: Option<f64>,
+    /// m1…m5 of Eq. 6.15.
+    pub m1: Option<f64>,
+    /// m2.
+    pub m2: Option<f64>,
+    /// m3.
+    pub m3: Option<f64>,
+    /// m4.
+    pub m4: Option<f64>,
+    /// m5.
+    pub m5: Option<f64>,
+    /// μ(I): μ_s.
+    pub mu_static: Option<f64>,
+    /// μ(I): μ_2.
+    pub mu_limit: Option<f64>,
+    /// μ(I): I_0.
+    pub mu_reference_inertial_number: Option<f64>,
+    /// μ(I): φ_max of the dilatancy law.
+    pub mu_max_solid_fraction: Option<f64>,
+    /// μ(I): φ_min of the dilatancy law.
+    pub mu_min_solid_fraction: Option<f64>,
+}
+
+/// `[geometry]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeometryConfig {
+    /// θ in degrees, (0, 90).
+    pub angle_deg: f64,
+    /// h = H/d between the first and last node, > 0.
+    pub depth_ratio: f64,
+    /// N ≥ 5.
+    pub nodes: usize,
+    /// d in m.
+    pub diameter: f64,
+    /// ρ in kg/m³.
+    pub density: f64,
+    /// g in m/s² (default 9.81).
+    #[serde(default = "default_gravity")]
+    pub gravity: f64,
+}
+
+fn default_gravity() -> f64 {
+    9.81
+}
+
+/// `[boundary]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundaryConfig {
+    /// φ in [0, 1].
+    pub specularity: f64,
+    /// ε_w in (0, 1].
+    pub wall_restitution: f64,
+    /// δ in degrees, [0, 90).
+    pub wall_friction_angle_deg: f64,
+}
+
+/// `[solver]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverConfig {
+    /// R1 tolerance on max |E| (default 1e-10).
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    /// Newton iterations per solve (default 100).
+    #[serde(default = "default_max_iterations")]
+    pub max_iterations: usize,
+    /// Continuation when the direct solve fails (default true).
+    #[serde(default = "default_true")]
+    pub continuation: bool,
+    /// Initial guess CSV (columns Z, v_s, u_hat, T_hat, as in profile.csv), relative to the config.
+    pub initial_guess: Option<PathBuf>,
+}
+
+fn default_tolerance() -> f64 {
+    SolverOptions::default().tolerance
+}
+fn default_max_iterations() -> usize {
+    SolverOptions::default().max_iterations
+}
+fn default_true() -> bool {
+    true
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        Self {
+            tolerance: default_tolerance(),
+            max_iterations: default_max_iterations(),
+            continuation: true,
+            initial_guess: None,
+        }
+    }
+}
+
+/// Header of profile.csv: the dimensionless columns the issue fixes, then SI columns.
+pub const PROFILE_HEADER: [&str; 20] = [
+    "Z",
+    "v_s",
+    "u_hat",
+    "T_hat",
+    "F1",
+    "beta1",
+    "beta2",
+    "beta3",
+    "regime",
+    "z_m",
+    "u_m_per_s",
+    "T_m2_per_s2",
+    "shear_rate_per_s",
+    "sigma_z_Pa",
+    "tau_xz_Pa",
+    "frictional_normal_stress_Pa",
+    "collisional_normal_stress_Pa",
+    "overburden_Pa",
+    "energy_flux_W_per_m2",
+    "inertial_number",
+];
+
+impl Config {
+    /// The problem and solver options this config describes; errors name the key.
+    pub fn problem(&self) -> anyhow::Result<(InclineProblem, SolverOptions)> {
+        let r = &self.rheology;
+        let mut set = preset(&r.preset).with_context(|| {
+            format!(
+                "rheology.preset: unknown preset `{}`; valid presets: {}",
+                r.preset,
+                PRESET_NAMES.join(", ")
+            )
+        })?;
+        let o = &r.overrides;
+        if let Some(x) = o.max_solid_fraction {
+            set.max_solid_fraction = x;
+        }
+        if let Some(x) = o.restitution {
+            set.restitution = Some(x);
+        }
+        if let Some(x) = o.gamma {
+            set.critical_state.gamma = x;
+        }
+        if let Some(x) = o.lambda {
+            set.critical_state.lambda = x;
+        }
+        if let Some(x) = o.friction_angle_deg {
+            if !(0.0..90.0).contains(&x) {
+                bail!(
+                    "rheology.overrides.friction_angle_deg = {x} is outside its valid range [0, 90) degrees"
+                );
+            }
+            set.critical_state.friction = x.to_radians().tan();
+        }
+        if let Some(x) = o.random_loose_void_ratio {
+            set.random_loose_void_ratio = Some(x);
+        }
+        if let Some(x) = o.quasi_static_inertial_number {
+            set.quasi_static_inertial_number = Some(x);
+        }
+        let ms = [o.m1, o.m2, o.m3, o.m4, o.m5];
+        if ms.iter().any(Option::is_some) {
+            let mut b = set.beta1.context("rheology.overrides.m1…m5: the preset has no β1 constants")?;
+            for (slot, val) in [&mut b.m1, &mut b.m2, &mut b.m3, &mut b.m4, &mut b.m5].into_iter().zip(ms) {
+                if let Some(v) = val {
+                    *slot = v;
+                }
+            }
+            set.beta1 = Some(b);
+        }
+        let mu = [
+            o.mu_static,
+            o.mu_limit,
+            o.mu_reference_inertial_number,
+            o.mu_max_solid_fraction,
+            o.mu_min_solid_fraction,
+        ];
+        if mu.iter().any(Option::is_some) {
+            let mut m = set.mu_i.unwrap_or(MuI::JOP_2006);
+            for (slot, val) in [
+                &mut m.static_friction,
+                &mut m.limit_friction,
+                &mut m.reference_inertial_number,
+                &mut m.max_solid_fraction,
+                &mut m.min_solid_fraction,
+            ]
+            .into_iter()
+            .zip(mu)
+            {
+                if let Some(v) = val {
+                    *slot = v;
+                }
+            }
+            set.mu_i = Some(m);
+        }
+        let rheology = set.build(r.model).map_err(|e| anyhow::anyhow!("rheology: {e}"))?;
+        let model = FlowModel::try_from(rheology).map_err(|e| anyhow::anyhow!("rheology.model: {e}"))?;
+        let g = &self.geometry;
+        let boundary = match (&self.boundary, model.has_temperature()) {
+            (Some(b), _) => Boundary {
+                specularity: b.specularity,
+                wall_restitution: b.wall_restitution,
+                wall_friction_angle: b.wall_friction_angle_deg.to_radians(),
+            },
+            (None, false) => Boundary { specularity: 0.0, wall_restitution: 1.0, wall_friction_angle: 0.0 },
+            (None, true) => bail!("[boundary] is required for model `{}`", model.name()),
+        };
+        let problem = InclineProblem {
+            model,
+            geometry: Geometry {
+                inclination: g.angle_deg.to_radians(),
+                depth_ratio: g.depth_ratio,
+                nodes: g.nodes,
+                diameter: g.diameter,
+                density: g.density,
+                gravity: g.gravity,
+            },
+            boundary,
+        };
+        problem.validate()?;
+        let s = &self.solver;
+        let options = SolverOptions {
+            tolerance: s.tolerance,
+            max_iterations: s.max_iterations,
+            continuation: s.continuation,
+            ..SolverOptions::default()
+        };
+        Ok((problem, options))
+    }
+}
+
+/// summary.json.
+#[derive(Debug, Serialize)]
+struct Summary {
+    converged: bool,
+    outcome: &'static str,
+    iterations: usize,
+    residual_max: f64,
+    residual_scaled: f64,
+    slip_velocity_hat: Option<f64>,
+    surface_velocity_hat: Option<f64>,
+    wall_seconds: f64,
+    tolerance: f64,
+    model: &'static str,
+    preset: String,
+    nodes: usize,
+    depth_ratio: f64,
+    angle_deg: f64,
+    slip_velocity_m_per_s: Option<f64>,
+    surface_velocity_m_per_s: Option<f64>,
+    mass_flow_rate_kg_per_m_s: Option<f64>,
+    base_solid_fraction: Option<f64>,
+    surface_solid_fraction: Option<f64>,
+    max_temperature_hat: Option<f64>,
+    max_temperature_height_hat: Option<f64>,
+    residual_scaled_when_max_below_1e_2: Option<f64>,
+    residual_scaled_when_max_below_1e_3: Option<f64>,
+    continuation_steps: usize,
+    continuation_parameter: Option<&'static str>,
+    automatic_guess: bool,
+    restricted_nodes: Vec<usize>,
+    message: Option<String>,
+    config: String,
+}
+
+/// Reads the initial-guess CSV (header with at least Z, v_s, u_hat and, for kinetic models, T_hat).
+fn read_guess(path: &Path) -> anyhow::Result<GuessProfile> {
+    let cols = read_columns(path, &["Z", "v_s", "u_hat", "T_hat"])?;
+    let need = |name: &str, k: usize| -> anyhow::Result<Vec<f64>> {
+        cols[k]
+            .iter()
+            .map(|x| x.with_context(|| format!("{}: column `{name}` has an empty cell", path.display())))
+            .collect()
+    };
+    Ok(GuessProfile {
+        z: need("Z", 0)?,
+        solid_fraction: need("v_s", 1)?,
+        velocity: need("u_hat", 2)?,
+        temperature: if cols[3].iter().all(Option::is_some) { need("T_hat", 3)? } else { Vec::new() },
+    })
+}
+
+/// Reads the named numeric columns of a CSV (missing column: all `None`; empty cell: `None`).
+/// Column `Z` is required.
+fn read_columns(path: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<Option<f64>>>> {
+    let mut rdr = csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let header = rdr.headers().with_context(|| format!("{}: no header", path.display()))?.clone();
+    let idx: Vec<Option<usize>> = names.iter().map(|n| header.iter().position(|h| h.trim() == *n)).collect();
+    if idx[0].is_none() {
+        bail!(
+            "{}: needs a column `{}` (header: {})",
+            path.display(),
+            names[0],
+            header.iter().collect::<Vec<_>>().join(",")
+        );
+    }
+    let mut cols = vec![Vec::new(); names.len()];
+    for (line, rec) in rdr.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: row {}", path.display(), line + 2))?;
+        for (k, i) in idx.iter().enumerate() {
+            let v = match i.and_then(|i| rec.get(i)).map(str::trim) {
+                None | Some("") => None,
+                Some(s) => Some(s.parse::<f64>().with_context(|| {
+                    format!(
+                        "{}: row {}, column `{}`: `{s}` is not a number",
+                        path.display(),
+                        line + 2,
+                        names[k]
+                    )
+                })?),
+            };
+            cols[k].push(v);
+        }
+    }
+    Ok(cols)
+}
+
+fn write_profile(path: &Path, profile: &Profile) -> anyhow::Result<()> {
+    let mut t = CsvTable::new(PROFILE_HEADER)?;
+    for p in &profile.points {
+        let c = p.coefficients;
+        let f1 = c.map(|c| c.collisional_fraction).filter(|x| x.is_finite());
+        t.row([
+            cell(Some(p.height_hat)),
+            cell(Some(p.solid_fraction)),
+            cell(Some(p.velocity_hat)),
+            cell(p.temperature_hat),
+            cell(f1),
+            cell(c.map(|c| c.beta1)),
+            cell(c.map(|c| c.beta2)),
+            cell(c.map(|c| c.beta3)),
+            p.regime.as_str().to_string(),
+            cell(Some(p.height)),
+            cell(Some(p.velocity)),
+            cell(p.temperature),
+            cell(Some(p.shear_rate)),
+            cell(Some(p.sigma_z)),
+            cell(Some(p.tau_xz)),
+            cell(p.frictional_normal_stress),
+            cell(p.collisional_normal_stress),
+            cell(Some(p.overburden)),
+            cell(p.energy_flux),
+            cell(Some(p.inertial_number)),
+        ])?;
+    }
+    t.save(path)
+}
+
+/// The last iterate of an unconverged solve, raw (no derived columns, which may not exist).
+fn write_last_iterate(path: &Path, result: &SolveResult) -> anyhow::Result<()> {
+    let n = result.problem.geometry.nodes;
+    let has_t = result.state.len() == 3 * n;
+    let mut t = CsvTable::new(["Z", "v_s", "u_hat", "T_hat"])?;
+    for i in 0..n {
+        t.row([
+            cell(Some(result.problem.node_height(i))),
+            cell(Some(result.state[i])),
+            cell(Some(result.state[n + i])),
+            cell(has_t.then(|| result.state[2 * n + i])),
+        ])?;
+    }
+    t.save(path)
+}
+
+fn plot(
+    png: &Path,
+    svg: &Path,
+    profile: &Profile,
+    title: &str,
+    compare: Option<&[Vec<Option<f64>>]>,
+) -> anyhow::Result<()> {
+    let pts = &profile.points;
+    let col = |f: &dyn Fn(&granflow_incline::ProfilePoint) -> Option<f64>| -> Vec<(f64, f64)> {
+        pts.iter().filter_map(|p| f(p).filter(|x| x.is_finite()).map(|x| (x, p.height_hat))).collect()
+    };
+    let quantities: [(&str, &str, Vec<(f64, f64)>); 4] = [
+        ("solid fraction", "v_s", col(&|p| Some(p.solid_fraction))),
+        ("velocity", "û = u/(gH sin θ)^½", col(&|p| Some(p.velocity_hat))),
+        ("granular temperature", "T̂ = T/(g d cos θ)", col(&|p| p.temperature_hat)),
+        ("collisional fraction", "F1", col(&|p| p.coefficients.map(|c| c.collisional_fraction))),
+    ];
+    let mut panels = Vec::new();
+    for (k, (name, label, series)) in quantities.into_iter().enumerate() {
+        if series.is_empty() {
+            continue;
+        }
+        let mut panel = Panel::new(format!("{title}: {name}"), label, "Z = z/H");
+        panel.y_range = Some((0.0, 1.0));
+        panel.push(Series::line("model", series).with_marker(Marker::LinePoints).with_color(0));
+        if let Some(cols) = compare {
+            let measured: Vec<(f64, f64)> =
+                cols[0].iter().zip(&cols[k + 1]).filter_map(|(z, x)| Some((((*x)?), (*z)?))).collect();
+            if !measured.is_empty() {
+                panel.push(Series::points("measured", measured).with_color(1));
+            }
+        }
+        panels.push(panel);
+    }
+    let columns = panels.len().min(4);
+    let mut fig = Figure::new(panels, columns);
+    fig.panel_size = (420, 560);
+    fig.save(png, svg).map_err(|e| anyhow::anyhow!("{e}"))
+}
 
 /// Runs `granflow incline`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`granflow incline` is not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let config: Config = read_toml(&args.config)?;
+    let (problem, options) = config.problem().with_context(|| format!("{}", args.config.display()))?;
+    let compare = match &args.compare {
+        Some(p) => Some(read_columns(p, &["Z", "v_s", "u_hat", "T_hat", "F1"])?),
+        None => None,
+    };
+    let guess = match &config.solver.initial_guess {
+        Some(p) => {
+            let path = args.config.parent().map_or_else(|| p.clone(), |dir| dir.join(p));
+            Some(read_guess(&path).with_context(|| format!("solver.initial_guess = {}", p.display()))?)
+        }
+        None => None,
+    };
+    create_out_dir(&args.out)?;
+    let start = Instant::now();
+    let result = solve(&problem, &options, guess.as_ref())?;
+    let wall_seconds = start.elapsed().as_secs_f64();
+    let report = &result.report;
+    let profile = if report.converged() { Some(result.profile()?) } else { None };
+    let g = &problem.geometry;
+    let vscale = problem.velocity_scale();
+    let max_t = profile.as_ref().and_then(|p| {
+        p.points
+            .iter()
+            .filter_map(|q| q.temperature_hat.map(|t| (t, q.height_hat)))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+    });
+    let summary = Summary {
+        converged: report.converged(),
+        outcome: report.outcome.as_str(),
+        iterations: report.iterations,
+        residual_max: report.residual_max,
+        residual_scaled: report.residual_scaled,
+        slip_velocity_hat: profile.as_ref().map(Profile::slip_velocity_hat),
+        surface_velocity_hat: profile.as_ref().map(Profile::surface_velocity_hat),
+        wall_seconds,
+        tolerance: options.tolerance,
+        model: problem.model.name(),
+        preset: config.rheology.preset.clone(),
+        nodes: g.nodes,
+        depth_ratio: g.depth_ratio,
+        angle_deg: g.inclination.to_degrees(),
+        slip_velocity_m_per_s: profile.as_ref().map(|p| p.slip_velocity_hat() * vscale),
+        surface_velocity_m_per_s: profile.as_ref().map(|p| p.surface_velocity_hat() * vscale),
+        mass_flow_rate_kg_per_m_s: profile.as_ref().map(|p| p.mass_flow_rate(g.density)),
+        base_solid_fraction: profile.as_ref().map(|p| p.points[0].solid_fraction),
+        surface_solid_fraction: profile.as_ref().map(|p| p.points[p.points.len() - 1].solid_fraction),
+        max_temperature_hat: max_t.map(|m| m.0),
+        max_temperature_height_hat: max_t.map(|m| m.1),
+        residual_scaled_when_max_below_1e_2: report.scaled_residual_when_max_below(1e-2),
+        residual_scaled_when_max_below_1e_3: report.scaled_residual_when_max_below(1e-3),
+        continuation_steps: report.continuation_steps,
+        continuation_parameter: report.continuation_parameter,
+        automatic_guess: report.automatic_guess,
+        restricted_nodes: report.restricted_nodes.clone(),
+        message: report.message.clone(),
+        config: args.config.display().to_string(),
+    };
+    let out = &args.out;
+    write_json(&out.join("summary.json"), &summary)?;
+    let Some(profile) = profile else {
+        for stale in ["profile.csv", "profiles.png", "profiles.svg"] {
+            let p = out.join(stale);
+            if p.exists() {
+                std::fs::remove_file(&p).with_context(|| format!("removing stale {}", p.display()))?;
+            }
+        }
+        let last = out.join("unconverged_last_iterate.csv");
+        write_last_iterate(&last, &result)?;
+        bail!(
+            "no converged solution: outcome `{}` after {} iterations, R1 = max|E| = {:.3e} (tolerance {:.1e}): {}. \
+             The last iterate is in {} (not a result).",
+            report.outcome.as_str(),
+            report.iterations,
+            report.residual_max,
+            options.tolerance,
+            report.message.as_deref().unwrap_or("no message"),
+            last.display()
+        );
+    };
+    write_profile(&out.join("profile.csv"), &profile)?;
+    let title = format!("{} θ = {:.1}°", config.rheology.preset, g.inclination.to_degrees());
+    plot(&out.join("profiles.png"), &out.join("profiles.svg"), &profile, &title, compare.as_deref())?;
+    let stale = out.join("unconverged_last_iterate.csv");
+    if stale.exists() {
+        std::fs::remove_file(&stale).with_context(|| format!("removing stale {}", stale.display()))?;
+    }
+    println!(
+        "converged in {} iterations (R1 = {:.2e}, R2 = {:.2e}, {:.1} ms): slip û = {:.4}, surface û = {:.4}; wrote {}",
+        report.iterations,
+        report.residual_max,
+        report.residual_scaled,
+        wall_seconds * 1e3,
+        profile.slip_velocity_hat(),
+        profile.surface_velocity_hat(),
+        out.display()
+    );
+    Ok(())
 }
