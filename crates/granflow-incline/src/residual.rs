@@ -672,3 +672,128 @@ impl Discretisation {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::guess::automatic_guess;
+    use crate::linear::SparseLu;
+    use crate::test_cases::{problem, thesis_case};
+    use granflow_rheology::ModelKind;
+
+    /// Admissible states near (not at) a solution: the automatic guess, perturbed smoothly.
+    fn states(p: &InclineProblem) -> Vec<(Discretisation, Vec<f64>)> {
+        let disc = Discretisation::new(p).unwrap();
+        let (x, _) = automatic_guess(&disc).unwrap();
+        let n = disc.n;
+        let mut y = x.clone();
+        for i in 0..n {
+            let z = i as f64 / (n - 1) as f64;
+            y[i] *= 1.0 + 0.002 * (3.0 * z).sin();
+            if disc.fields == 3 {
+                y[2 * n + i] *= 1.0 + 0.05 * (5.0 * z).cos();
+            }
+            y[n + i] *= 1.0 + 0.01 * z * z;
+        }
+        vec![(disc.clone(), x), (disc, y)]
+    }
+
+    #[test]
+    fn ad_jacobian_equals_central_finite_differences() {
+        let cases = [
+            thesis_case("6.4"),
+            thesis_case("6.6"),
+            problem("table-6.5", ModelKind::Savage1982, 24.0),
+            problem("table-6.5", ModelKind::Louge2003, 24.0),
+            problem("jop-2006", ModelKind::MuI, 25.0),
+        ];
+        for p in cases {
+            for (disc, x) in states(&p) {
+                let ev = disc.evaluate(&x, &[], true, RootMode::Scan).unwrap();
+                let jac = disc.dense_jacobian(&ev);
+                let m = x.len();
+                let mut worst: f64 = 0.0;
+                for c in 0..m {
+                    let h = 1e-6 * x[c].abs().max(1e-3);
+                    let mut xp = x.clone();
+                    let mut xm = x.clone();
+                    xp[c] += h;
+                    xm[c] -= h;
+                    let ep = disc.evaluate(&xp, &ev.f1, false, RootMode::Scan).unwrap();
+                    let em = disc.evaluate(&xm, &ev.f1, false, RootMode::Scan).unwrap();
+                    for r in 0..m {
+                        let fd = (ep.residual[r] - em.residual[r]) / (2.0 * h);
+                        let ad = jac[r][c];
+                        // Central differences: truncation ~h² f''' and round-off ~ε|E|/h; relative
+                        // to the row's largest entry this is about 2e-9 for these smooth rows.
+                        let scale = jac[r].iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-12);
+                        worst = worst.max((fd - ad).abs() / scale);
+                    }
+                }
+                assert!(worst < 1e-7, "{}: worst relative AD−FD difference {worst:.3e}", p.model.name());
+            }
+        }
+    }
+
+    #[test]
+    fn augmented_step_equals_the_dense_newton_step() {
+        // The banded system carrying Ω_i as unknowns must give exactly the step J δ = −E of the
+        // full (dense, with the integral columns) Jacobian, solved here by nalgebra's dense LU.
+        for p in [thesis_case("6.4"), problem("jop-2006", ModelKind::MuI, 25.0)] {
+            for (disc, x) in states(&p) {
+                let ev = disc.evaluate(&x, &[], true, RootMode::Scan).unwrap();
+                let (n, nf, s) = (disc.n, disc.fields, disc.stride());
+                let jac = disc.dense_jacobian(&ev);
+                let m = nf * n;
+                let a = nalgebra::DMatrix::from_fn(m, m, |r, c| jac[r][c]);
+                let b = nalgebra::DVector::from_fn(m, |r, _| -ev.residual[r]);
+                let dense = a.lu().solve(&b).unwrap();
+                let mut lu = SparseLu::new(s * n, &disc.augmented_pattern()).unwrap();
+                let mut vals = Vec::new();
+                disc.augmented_values(&ev, &mut vals);
+                lu.factorize(&vals).unwrap();
+                let mut rhs = vec![0.0; s * n];
+                for i in 0..n {
+                    for r in 0..nf {
+                        rhs[s * i + r] = -ev.residual[nf * i + r];
+                    }
+                }
+                lu.solve(&mut rhs).unwrap();
+                let big = dense.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+                for j in 0..n {
+                    for f in 0..nf {
+                        let d = (rhs[s * j + f] - dense[f * n + j]).abs();
+                        // Two LU factorisations of the same system: agreement to round-off times the
+                        // condition number (~1e6 here).
+                        assert!(
+                            d <= 1e-8 * big,
+                            "node {j} field {f}: {} vs {}",
+                            rhs[s * j + f],
+                            dense[f * n + j]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rows_reproduce_app_b_at_a_hand_evaluated_node() {
+        // Base z-momentum row of App. B: (NfB2 + g1B3·T̂ − π/6 (v_N/v_s^m)^{2/3})/h − Σ trapezoid,
+        // recomputed here from the rheology crate's coefficients for the additive Savage (1982)
+        // model, where β = 1: (σ^f(e)/(ρ g d cos θ) + g1 T̂ − load)/h − ∫_0^1 v dZ.
+        let p = problem("table-6.5", ModelKind::Savage1982, 24.0);
+        let disc = Discretisation::new(&p).unwrap();
+        let (x, _) = automatic_guess(&disc).unwrap();
+        let ev = disc.evaluate(&x, &[], false, RootMode::Scan).unwrap();
+        let n = disc.n;
+        let FlowModel::Savage1982(m) = p.model else { unreachable!() };
+        let v0 = x[0];
+        let sigma_f = m.critical_state.frictional_normal_stress(1.0 / v0 - 1.0) / p.stress_scale();
+        let load = PI / 6.0 * (x[n - 1] / m.kinetic.max_solid_fraction).powf(2.0 / 3.0);
+        let dz = p.node_spacing();
+        let integral: f64 = (0..n - 1).map(|k| 0.5 * dz * (x[k] + x[k + 1])).sum();
+        let expected = (sigma_f + m.kinetic.g1(v0) * x[2 * n] - load) / p.geometry.depth_ratio - integral;
+        approx::assert_relative_eq!(ev.residual[1], expected, max_relative = 1e-12, epsilon = 1e-13);
+    }
+}
