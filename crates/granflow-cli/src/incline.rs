@@ -589,3 +589,157 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/incline").join(name)
+    }
+
+    fn config_error(text: &str) -> String {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = dir.path().join("c.toml");
+        std::fs::write(&p, text).expect("write");
+        match read_toml::<Config>(&p).and_then(|c| c.problem()) {
+            Ok(_) => panic!("accepted:\n{text}"),
+            Err(e) => format!("{e:#}"),
+        }
+    }
+
+    const GOOD: &str = r#"
+[rheology]
+model = "stress-coefficient"
+preset = "table-6.5"
+[geometry]
+angle_deg = 23.0
+depth_ratio = 18.0
+nodes = 19
+diameter = 0.004
+density = 1095.0
+[boundary]
+specularity = 0.2443
+wall_restitution = 0.65
+wall_friction_angle_deg = 22.5
+"#;
+
+    #[test]
+    fn shipped_configs_parse_into_the_tables_parameters() {
+        for (file, theta, n, h, d, eps) in [
+            ("table-6.4.toml", 26.0, 40, 39.0, 0.001, 0.6),
+            ("table-6.5.toml", 23.0, 19, 18.0, 0.004, 0.65),
+            ("table-6.6.toml", 23.0, 27, 26.0, 0.04, 0.7),
+        ] {
+            let c: Config = read_toml(&example(file)).expect(file);
+            let (p, o) = c.problem().expect(file);
+            assert_eq!(p.geometry.nodes, n);
+            assert_eq!(p.geometry.depth_ratio, h);
+            assert_eq!(p.geometry.diameter, d);
+            assert!((p.geometry.inclination.to_degrees() - theta).abs() < 1e-12);
+            assert_eq!(p.boundary.wall_restitution, eps);
+            assert_eq!(o.tolerance, 1e-10);
+            match p.model {
+                FlowModel::StressCoefficient(m) => assert_eq!(m.kinetic.restitution, eps),
+                other => panic!("{other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn bad_configs_name_the_key() {
+        let unknown = GOOD.replace("nodes = 19", "nodes = 19\nnode = 3");
+        assert!(config_error(&unknown).contains("node"));
+        let bad_preset = GOOD.replace("table-6.5", "table-9.9");
+        let msg = config_error(&bad_preset);
+        assert!(msg.contains("rheology.preset") && msg.contains("table-6.4"), "{msg}");
+        let bad_angle = GOOD.replace("angle_deg = 23.0", "angle_deg = 95.0");
+        let msg = config_error(&bad_angle);
+        assert!(msg.contains("geometry.angle_deg") && msg.contains("(0, 90)"), "{msg}");
+        let bad_nodes = GOOD.replace("nodes = 19", "nodes = 3");
+        assert!(config_error(&bad_nodes).contains("geometry.nodes"));
+        let no_boundary = GOOD.split("[boundary]").next().unwrap().to_string();
+        assert!(config_error(&no_boundary).contains("[boundary] is required"));
+        let savage98 = GOOD.replace("stress-coefficient", "savage1998").replace("table-6.5", "table-6.2");
+        assert!(config_error(&savage98).contains("savage1998"));
+        let bad_model = GOOD.replace("stress-coefficient", "stress-coefficients");
+        assert!(config_error(&bad_model).contains("stress-coefficients"));
+        let bad_override = GOOD.replace(
+            "preset = \"table-6.5\"",
+            "preset = \"table-6.5\"\n[rheology.overrides]\nrestitution = 1.5",
+        );
+        let msg = config_error(&bad_override);
+        assert!(msg.contains("restitution"), "{msg}");
+        let bad_phi = GOOD.replace(
+            "preset = \"table-6.5\"",
+            "preset = \"table-6.5\"\n[rheology.overrides]\nfriction_angle_deg = 91",
+        );
+        assert!(config_error(&bad_phi).contains("friction_angle_deg"));
+        let typo_solver = format!("{GOOD}\n[solver]\ntolerence = 1e-9\n");
+        assert!(config_error(&typo_solver).contains("tolerence"));
+    }
+
+    #[test]
+    fn run_writes_profile_summary_and_plots_and_refuses_unconverged_results() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let cfg = dir.path().join("case.toml");
+        std::fs::write(&cfg, GOOD).expect("write");
+        let compare = dir.path().join("measured.csv");
+        std::fs::write(&compare, "Z,v_s,u_hat,T_hat\n0.0,0.55,0.2,\n0.5,0.55,1.2,0.014\n1.0,,1.8,0.004\n")
+            .expect("write");
+        let out = dir.path().join("out");
+        run(Args { config: cfg.clone(), out: out.clone(), compare: Some(compare) }).expect("run");
+        let csv = std::fs::read_to_string(out.join("profile.csv")).expect("profile.csv");
+        assert!(csv.starts_with("Z,v_s,u_hat,T_hat,F1,beta1,beta2,beta3,regime,"), "{}", &csv[..80]);
+        assert_eq!(csv.lines().count(), 20);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("json"))
+                .expect("json");
+        for key in [
+            "converged",
+            "iterations",
+            "residual_max",
+            "residual_scaled",
+            "slip_velocity_hat",
+            "surface_velocity_hat",
+            "wall_seconds",
+        ] {
+            assert!(s.get(key).is_some(), "summary lacks {key}");
+        }
+        assert_eq!(s["converged"], true);
+        assert!(s["residual_max"].as_f64().unwrap() < 1e-10);
+        for f in ["profiles.png", "profiles.svg"] {
+            assert!(std::fs::metadata(out.join(f)).expect(f).len() > 1000, "{f}");
+        }
+        // The same folder, an unconverged solve: no profile.csv/plots, a marked last iterate, an error.
+        let capped = format!("{GOOD}\n[solver]\nmax_iterations = 1\ncontinuation = false\n");
+        std::fs::write(&cfg, capped).expect("write");
+        let err = format!("{:#}", run(Args { config: cfg, out: out.clone(), compare: None }).unwrap_err());
+        assert!(err.contains("no converged solution") && err.contains("max-iterations"), "{err}");
+        assert!(!out.join("profile.csv").exists() && !out.join("profiles.png").exists());
+        assert!(out.join("unconverged_last_iterate.csv").exists());
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("json"))
+                .expect("json");
+        assert_eq!(s["converged"], false);
+        assert!(s["slip_velocity_hat"].is_null());
+    }
+
+    #[test]
+    fn a_profile_csv_is_a_valid_initial_guess() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let out = dir.path().join("first");
+        let cfg = dir.path().join("case.toml");
+        std::fs::write(&cfg, GOOD).expect("write");
+        run(Args { config: cfg.clone(), out: out.clone(), compare: None }).expect("first run");
+        let again = format!("{GOOD}\n[solver]\ninitial_guess = \"first/profile.csv\"\n");
+        std::fs::write(&cfg, again).expect("write");
+        let out2 = dir.path().join("second");
+        run(Args { config: cfg, out: out2.clone(), compare: None }).expect("second run");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out2.join("summary.json")).expect("json"))
+                .expect("json");
+        assert_eq!(s["automatic_guess"], false);
+        assert!(s["iterations"].as_u64().unwrap() <= 1);
+    }
+}
