@@ -459,7 +459,7 @@ fn plot(
     let col = |f: &dyn Fn(&granflow_incline::ProfilePoint) -> Option<f64>| -> Vec<(f64, f64)> {
         pts.iter().filter_map(|p| f(p).filter(|x| x.is_finite()).map(|x| (x, p.height_hat))).collect()
     };
-    let quantities: [(&str, &str, Vec<(f64, f64)>); 4] = [
+    let quantities = [
         ("solid fraction", "v_s", col(&|p| Some(p.solid_fraction))),
         ("velocity", "û = u/(gH sin θ)^½", col(&|p| Some(p.velocity_hat))),
         ("granular temperature", "T̂ = T/(g d cos θ)", col(&|p| p.temperature_hat)),

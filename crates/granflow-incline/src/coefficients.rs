@@ -26,7 +26,7 @@ use granflow_rheology::kinetic::solid_fraction;
 use granflow_rheology::{Scalar, StressCoefficient, StressCoefficients};
 use num_dual::{Dual, Dual64, implicit_derivative};
 
-use crate::error::Result;
+use crate::error::{Result, is_positive};
 
 /// Residual G = RHS(Eq. 6.16) − β1 and X = √ρ γ̇d τxz − β2 τ^f I*_cs √τxz (Eq. 6.16 is real
 /// only for X > 0), at a trial F1.
@@ -92,11 +92,11 @@ fn newton_from_hint(m: &StressCoefficient, e: f64, gd: f64, density: f64, hint: 
         let f1 = Dual64::from_re(y.exp()).derivative();
         let ev = f1_eval(m, f1, Dual64::from(e), Dual64::from(gd), density);
         let (g, dg_df1) = (ev.residual.re, ev.residual.eps);
-        if !(ev.x.re > 0.0) || !g.is_finite() || !dg_df1.is_finite() {
+        if !is_positive(ev.x.re) || !g.is_finite() || !dg_df1.is_finite() {
             return None;
         }
         let dg_dy = dg_df1 * f1.re;
-        if !(dg_dy > 0.0) {
+        if !is_positive(dg_dy) {
             return None;
         }
         let step = (g / dg_dy).clamp(-1.0, 1.0);

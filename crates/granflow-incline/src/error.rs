@@ -64,6 +64,11 @@ pub enum InclineError {
 /// Result type of this crate.
 pub type Result<T> = std::result::Result<T, InclineError>;
 
+/// x > 0, false for NaN (the guard of every admissibility check).
+pub(crate) fn is_positive(x: f64) -> bool {
+    x > 0.0
+}
+
 /// Checks that `value` is finite and inside the interval from `lo` to `hi`; `closed` says which
 /// ends belong to it (low, high). The message writes the interval in the usual notation.
 pub(crate) fn check_range(

@@ -24,7 +24,7 @@ use nalgebra::{Const, U1};
 use num_dual::{DualNum, DualSVec64};
 
 use crate::coefficients::{coefficients_at_root, collisional_fraction};
-use crate::error::{InclineError, Result};
+use crate::error::{InclineError, Result, is_positive};
 use crate::problem::FlowModel;
 use crate::residual::Discretisation;
 
@@ -69,7 +69,7 @@ fn stress_coefficient_state<D: Scalar>(
     hint: Option<f64>,
 ) -> std::result::Result<Homogeneous<D>, String> {
     m.kinetic.check_void_ratio(e.re()).map_err(|x| x.to_string())?;
-    if !(gd.re() > 0.0) {
+    if !is_positive(gd.re()) {
         return Err("γ̇d ≤ 0".into());
     }
     let f1 = if e.re() >= m.random_loose_void_ratio {
@@ -151,7 +151,7 @@ fn newton_state(
             return Some(st);
         }
         let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
-        if !(det.abs() > 0.0) || !det.is_finite() {
+        if !is_positive(det.abs()) || !det.is_finite() {
             return None;
         }
         let dy =
@@ -422,7 +422,7 @@ impl GuessProfile {
         {
             return Err(bad("columns Z, v_s, u_hat (and T_hat) must have the same length".into()));
         }
-        if self.z.windows(2).any(|w| !(w[1] > w[0])) {
+        if self.z.windows(2).any(|w| !is_positive(w[1] - w[0])) {
             return Err(bad("Z must increase strictly".into()));
         }
         let tol = 1e-9;

@@ -26,6 +26,8 @@ pub(crate) mod test_cases {
     use granflow_rheology::presets::preset;
 
     /// A thesis case (Tables 6.4–6.6) with N = H/d nodes and h = N − 1.
+    // Table 6.4 prints the specularity 0.7854 (π/4 to four digits); the printed value is used.
+    #[allow(clippy::approx_constant)]
     pub fn thesis_case(table: &str) -> InclineProblem {
         let (name, eps, phi, spec, theta, n, d, rho) = match table {
             "6.4" => ("table-6.4", 0.6, 24.5, 0.7854, 26.0, 40, 0.001, 2500.0),

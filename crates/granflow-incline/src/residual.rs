@@ -52,7 +52,7 @@ use nalgebra::{Const, U1};
 use num_dual::{Dual2_64, Dual64, DualSVec64};
 
 use crate::coefficients::{coefficients_at_root, collisional_fraction, collisional_fraction_scan};
-use crate::error::{InclineError, Result};
+use crate::error::{InclineError, Result, is_positive};
 use crate::problem::{FlowModel, InclineProblem};
 
 /// Number of local derivative directions: v_s, û, T̂ at three stencil nodes, and Ω_i.
@@ -113,8 +113,6 @@ pub(crate) struct Evaluation {
     pub f1: Vec<Option<f64>>,
     /// Nodes where the restriction dû/dZ ≥ 0 replaced the x-momentum row.
     pub restricted: Vec<bool>,
-    /// Ω_i per node.
-    pub omega: Vec<f64>,
     /// ∂E/∂(local direction) per node and row, when the Jacobian was asked for.
     pub local: Option<Vec<[[f64; NDIR]; 3]>>,
     /// d/dv_s(1) of the surface load (π/6)(v_s(1)/v_s^m)^{2/3}.
@@ -175,9 +173,9 @@ impl<const K: usize> Slope<K> {
     fn lift<D: Scalar>(&self, delta: &[D; K]) -> D {
         let mut out = D::from(self.re);
         if D::NDERIV > 0 {
-            for k in 0..K {
-                if self.d[k] != 0.0 {
-                    out += delta[k] * self.d[k];
+            for (dk, sk) in delta.iter().zip(&self.d) {
+                if *sk != 0.0 {
+                    out += *dk * *sk;
                 }
             }
         }
@@ -239,11 +237,6 @@ impl Discretisation {
             kd: problem.shear_velocity_scale(),
             stress_scale: problem.stress_scale(),
         })
-    }
-
-    /// Number of unknowns (and rows): `fields` N.
-    pub fn len(&self) -> usize {
-        self.fields * self.n
     }
 
     /// Stencil nodes and position of node i.
@@ -327,7 +320,7 @@ impl Discretisation {
         let Some((kt, csl)) = kinetic_parts(&p.model) else {
             // μ(I): no temperature; σz and τxz from the rheology crate's state at (e, γ̇d).
             let FlowModel::MuI(m) = &p.model else { unreachable!() };
-            if !(shear_velocity.re() > 0.0) {
+            if !is_positive(shear_velocity.re()) {
                 return Err(bad(format!("dû/dZ = {} ≤ 0: μ(I) needs γ̇ > 0", du.re())));
             }
             let e = v.recip() - 1.0;
@@ -340,7 +333,7 @@ impl Discretisation {
         };
 
         let t = vars.t[c];
-        if !(t.re() > 0.0) {
+        if !is_positive(t.re()) {
             return Err(bad(format!("granular temperature T̂ = {} ≤ 0", t.re())));
         }
         let e = v.recip() - 1.0;
@@ -422,7 +415,7 @@ impl Discretisation {
         slopes: bool,
     ) -> std::result::Result<([Slope<2>; 3], f64), String> {
         let rho = self.problem.geometry.density;
-        if !(shear_velocity > 0.0) {
+        if !is_positive(shear_velocity) {
             return Err(format!(
                 "γ̇d = {shear_velocity:.4e} m/s ≤ 0: the collisional fraction F1 (Eq. 6.16) is undefined without shear"
             ));
@@ -488,11 +481,9 @@ impl Discretisation {
                     omega: seed(vars.omega, DIR_OMEGA),
                 };
                 let out = self.node_rows(i, &dvars, hint, mode)?;
-                for r in 0..nf {
-                    let eps = out.rows[r].eps.unwrap_generic(Const::<NDIR>, U1);
-                    for d in 0..NDIR {
-                        local[i][r][d] = eps[d];
-                    }
+                for (row, dual) in local[i].iter_mut().zip(&out.rows).take(nf) {
+                    let eps = dual.eps.unwrap_generic(Const::<NDIR>, U1);
+                    row.copy_from_slice(eps.as_slice());
                 }
                 NodeRows { rows: out.rows.map(|d| d.re), f1: out.f1, restricted: out.restricted }
             } else {
@@ -516,7 +507,7 @@ impl Discretisation {
             let d = self.surface_load(num_dual::Dual64::from_re(x[n - 1]).derivative());
             d.eps
         };
-        Ok(Evaluation { residual, f1, restricted, omega, local, surface_load_slope })
+        Ok(Evaluation { residual, f1, restricted, local, surface_load_slope })
     }
 
     /// ∂Ω_i/∂v_k (trapezoid weights times h, plus the surface-load slope at k = N − 1).
@@ -569,6 +560,7 @@ impl Discretisation {
     }
 
     /// The full Jacobian ∂E/∂x (rows and columns in App. B's layout), dense; for tests.
+    #[cfg(test)]
     pub fn dense_jacobian(&self, ev: &Evaluation) -> Vec<Vec<f64>> {
         let (n, nf) = (self.n, self.fields);
         let mut jac = vec![vec![0.0; nf * n]; nf * n];
@@ -721,12 +713,12 @@ mod tests {
                     xm[c] -= h;
                     let ep = disc.evaluate(&xp, &ev.f1, false, RootMode::Scan).unwrap();
                     let em = disc.evaluate(&xm, &ev.f1, false, RootMode::Scan).unwrap();
-                    for r in 0..m {
+                    for (r, jrow) in jac.iter().enumerate() {
                         let fd = (ep.residual[r] - em.residual[r]) / (2.0 * h);
-                        let ad = jac[r][c];
+                        let ad = jrow[c];
                         // Central differences: truncation ~h² f''' and round-off ~ε|E|/h; relative
                         // to the row's largest entry this is about 2e-9 for these smooth rows.
-                        let scale = jac[r].iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-12);
+                        let scale = jrow.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-12);
                         worst = worst.max((fd - ad).abs() / scale);
                     }
                 }

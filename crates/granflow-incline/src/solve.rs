@@ -125,7 +125,7 @@ impl ContinuationParameter {
         let x = self.get(p);
         match self {
             ContinuationParameter::Specularity => {
-                [0.25, 0.5, 0.7854, 1.0].into_iter().filter(|&s| s > x).collect()
+                [0.25, 0.5, std::f64::consts::FRAC_PI_4, 1.0].into_iter().filter(|&s| s > x).collect()
             }
             ContinuationParameter::DepthRatio => [0.5, 0.25, 0.125].iter().map(|f| f * x).collect(),
             ContinuationParameter::Angle => {

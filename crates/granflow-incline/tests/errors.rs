@@ -14,7 +14,8 @@ fn err_of(p: &granflow_incline::InclineProblem) -> String {
 #[test]
 fn out_of_range_parameters_are_named() {
     let base = thesis_case("6.4");
-    let cases: Vec<(Box<dyn Fn(&mut granflow_incline::InclineProblem)>, &str, &str)> = vec![
+    type Modify = Box<dyn Fn(&mut granflow_incline::InclineProblem)>;
+    let cases: Vec<(Modify, &str, &str)> = vec![
         (Box::new(|p| p.geometry.inclination = 0.0), "geometry.angle_deg", "(0, 90) degrees"),
         (Box::new(|p| p.geometry.inclination = f64::NAN), "geometry.angle_deg", "(0, 90)"),
         (Box::new(|p| p.geometry.nodes = 4), "geometry.nodes", "[5, 1000000]"),

@@ -8,6 +8,8 @@ use granflow_rheology::ModelKind;
 use granflow_rheology::presets::preset;
 
 /// A thesis case by table number.
+// Table 6.4 prints the specularity 0.7854 (π/4 to four digits); the printed value is used.
+#[allow(clippy::approx_constant)]
 pub fn thesis_case(table: &str) -> InclineProblem {
     let (name, eps, phi, spec, theta, n, d, rho) = match table {
         "6.4" => ("table-6.4", 0.6, 24.5, 0.7854, 26.0, 40, 0.001, 2500.0),
