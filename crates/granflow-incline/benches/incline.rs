@@ -19,7 +19,8 @@ fn thesis_case(table: &str) -> InclineProblem {
         "6.6" => ("table-6.6", 0.7, 22.5, 0.2443, 23.0, 27, 0.04, 1095.0),
         other => panic!("{other}"),
     };
-    let model = FlowModel::try_from(preset(name).unwrap().build(ModelKind::StressCoefficient).unwrap()).unwrap();
+    let model =
+        FlowModel::try_from(preset(name).unwrap().build(ModelKind::StressCoefficient).unwrap()).unwrap();
     InclineProblem {
         model,
         geometry: Geometry {
@@ -30,7 +31,11 @@ fn thesis_case(table: &str) -> InclineProblem {
             density: rho,
             gravity: 9.81,
         },
-        boundary: Boundary { specularity: spec, wall_restitution: eps, wall_friction_angle: f64::to_radians(phi) },
+        boundary: Boundary {
+            specularity: spec,
+            wall_restitution: eps,
+            wall_friction_angle: f64::to_radians(phi),
+        },
     }
 }
 
@@ -41,7 +46,9 @@ fn bench(c: &mut Criterion) {
         let p = thesis_case(table);
         let opts = SolverOptions::default();
         assert!(solve(&p, &opts, None).unwrap().report.converged());
-        group.bench_function(format!("table-{table}"), |b| b.iter(|| solve(black_box(&p), &opts, None).unwrap()));
+        group.bench_function(format!("table-{table}"), |b| {
+            b.iter(|| solve(black_box(&p), &opts, None).unwrap())
+        });
     }
     let mut p = thesis_case("6.4");
     p.geometry.nodes = 400;

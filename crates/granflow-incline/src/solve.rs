@@ -267,6 +267,7 @@ pub fn solve(
     let mut continuation_parameter = None;
     let mut result = match direct {
         Ok(r) if r.outcome == Outcome::Converged || !options.continuation => r,
+        Err(e) if !options.continuation => return Err(e),
         direct => {
             let mut found = None;
             for parameter in [

@@ -234,3 +234,19 @@ fn user_guess_from_a_profile_reconverges() {
     let err = solve(&p, &SolverOptions::default(), Some(&bad)).unwrap_err().to_string();
     assert!(err.contains("initial guess") && err.contains("v_s"), "{err}");
 }
+
+#[test]
+fn continuation_reaches_cases_the_direct_solve_misses() {
+    // Table 6.4 at θ = 29°: no homogeneous state has τ/σz = tan 29° at the surface, so there is no
+    // automatic guess there; continuation in θ from a shallower angle reaches a converged profile.
+    let mut p = thesis_case("6.4");
+    p.geometry.inclination = 29f64.to_radians();
+    let direct = solve(&p, &SolverOptions { continuation: false, ..SolverOptions::default() }, None);
+    assert!(direct.is_err(), "the direct solve should have no guess");
+    let r = solved(&p);
+    assert_eq!(r.report.continuation_parameter, Some("angle"));
+    assert!(r.report.continuation_steps > 0);
+    let prof = r.profile().unwrap();
+    // Steeper than 26°: faster (Table 6.4 at 26° has û(1) = 6.44).
+    assert!(prof.surface_velocity_hat() > 6.44, "{}", prof.surface_velocity_hat());
+}
