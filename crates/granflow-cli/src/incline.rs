@@ -643,6 +643,9 @@ wall_friction_angle_deg = 22.5
                 FlowModel::StressCoefficient(m) => assert_eq!(m.kinetic.restitution, eps),
                 other => panic!("{other:?}"),
             }
+            // The library's definition of the same case agrees.
+            let name = file.trim_end_matches(".toml");
+            assert_eq!(granflow_incline::thesis_case(name), Some(p), "{name}");
         }
     }
 

@@ -6,37 +6,10 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use granflow_incline::{Boundary, FlowModel, Geometry, InclineProblem, SolverOptions, solve};
-use granflow_rheology::ModelKind;
-use granflow_rheology::presets::preset;
+use granflow_incline::{InclineProblem, SolverOptions, solve};
 
-// Table 6.4 prints the specularity 0.7854 (π/4 to four digits); the printed value is used.
-#[allow(clippy::approx_constant)]
 fn thesis_case(table: &str) -> InclineProblem {
-    let (name, eps, phi, spec, theta, n, d, rho) = match table {
-        "6.4" => ("table-6.4", 0.6, 24.5, 0.7854, 26.0, 40, 0.001, 2500.0),
-        "6.5" => ("table-6.5", 0.65, 22.5, 0.2443, 23.0, 19, 0.004, 1095.0),
-        "6.6" => ("table-6.6", 0.7, 22.5, 0.2443, 23.0, 27, 0.04, 1095.0),
-        other => panic!("{other}"),
-    };
-    let model =
-        FlowModel::try_from(preset(name).unwrap().build(ModelKind::StressCoefficient).unwrap()).unwrap();
-    InclineProblem {
-        model,
-        geometry: Geometry {
-            inclination: f64::to_radians(theta),
-            depth_ratio: (n - 1) as f64,
-            nodes: n,
-            diameter: d,
-            density: rho,
-            gravity: 9.81,
-        },
-        boundary: Boundary {
-            specularity: spec,
-            wall_restitution: eps,
-            wall_friction_angle: f64::to_radians(phi),
-        },
-    }
+    granflow_incline::thesis_case(&format!("table-{table}")).expect("thesis case")
 }
 
 fn bench(c: &mut Criterion) {

@@ -118,32 +118,40 @@ impl Profile {
             let shear_rate = ddz(&u, i);
             let shear_velocity = shear_rate * d;
             let e = 1.0 / v[i] - 1.0;
+            // The kinematics of the node; the stresses follow per model.
+            let kinematics = ProfilePoint {
+                height_hat: z[i] / depth,
+                height: z[i],
+                solid_fraction: v[i],
+                void_ratio: e,
+                velocity_hat: state[n + i],
+                velocity: u[i],
+                temperature_hat: None,
+                temperature: None,
+                shear_velocity,
+                shear_rate,
+                coefficients: None,
+                sigma_z: f64::NAN,
+                tau_xz: f64::NAN,
+                frictional_normal_stress: None,
+                collisional_normal_stress: None,
+                frictional_shear_stress: None,
+                collisional_shear_stress: None,
+                overburden: overburden[i],
+                energy_flux: None,
+                inertial_number: f64::NAN,
+                regime: Regime::Intermediate,
+            };
             let point = match &problem.model {
                 FlowModel::MuI(m) => {
                     let s = m.state(e, shear_velocity, rho).map_err(|x| bad(x.to_string()))?;
                     let i_num = m.inertial_number_for_solid_fraction(v[i]);
                     ProfilePoint {
-                        height_hat: z[i] / depth,
-                        height: z[i],
-                        solid_fraction: v[i],
-                        void_ratio: e,
-                        velocity_hat: state[n + i],
-                        velocity: u[i],
-                        temperature_hat: None,
-                        temperature: None,
-                        shear_velocity,
-                        shear_rate,
-                        coefficients: None,
                         sigma_z: s.sigma_z,
                         tau_xz: s.tau_xz,
-                        frictional_normal_stress: None,
-                        collisional_normal_stress: None,
-                        frictional_shear_stress: None,
-                        collisional_shear_stress: None,
-                        overburden: overburden[i],
-                        energy_flux: None,
                         inertial_number: i_num,
                         regime: Regime::from_inertial_number(i_num),
+                        ..kinematics
                     }
                 }
                 model => {
@@ -176,16 +184,8 @@ impl Profile {
                         * (kt.g3(v[i]) * ti.sqrt() * ddz(t, i) + kt.g4(v[i]) * ti.powf(1.5) * ddz(v, i));
                     let sigma_z = sf + sc;
                     ProfilePoint {
-                        height_hat: z[i] / depth,
-                        height: z[i],
-                        solid_fraction: v[i],
-                        void_ratio: e,
-                        velocity_hat: state[n + i],
-                        velocity: u[i],
                         temperature_hat: Some(state[2 * n + i]),
                         temperature: Some(ti),
-                        shear_velocity,
-                        shear_rate,
                         coefficients: Some(c),
                         sigma_z,
                         tau_xz: tf + tc,
@@ -193,10 +193,10 @@ impl Profile {
                         collisional_normal_stress: Some(sc),
                         frictional_shear_stress: Some(tf),
                         collisional_shear_stress: Some(tc),
-                        overburden: overburden[i],
                         energy_flux: Some(q),
                         inertial_number: shear_velocity * (rho / sigma_z).sqrt(),
                         regime: Regime::from_collisional_share(sc / sigma_z),
+                        ..kinematics
                     }
                 }
             };

@@ -166,7 +166,7 @@ fn continuation(
         let q = parameter.set(problem, value);
         let Ok(disc) = Discretisation::new(&q) else { continue };
         let Ok((x0, hints)) = automatic_guess(&disc) else { continue };
-        let Ok(r) = run(&disc, lu, x0, &hints, options, RootMode::Hinted) else { continue };
+        let Ok(r) = newton(&disc, lu, x0, &hints, options, RootMode::Hinted) else { continue };
         iterations += r.iterations;
         if r.outcome == Outcome::Converged {
             start = Some((value, r));
@@ -196,9 +196,9 @@ fn continuation(
             _ => current.x.clone(),
         };
         steps += 1;
-        let mut attempt = run(&disc, lu, predicted, &current.ev.f1, options, RootMode::Hinted).ok();
+        let mut attempt = newton(&disc, lu, predicted, &current.ev.f1, options, RootMode::Hinted).ok();
         if attempt.as_ref().is_none_or(|r| r.outcome != Outcome::Converged) {
-            attempt = run(&disc, lu, current.x.clone(), &current.ev.f1, options, RootMode::Hinted).ok();
+            attempt = newton(&disc, lu, current.x.clone(), &current.ev.f1, options, RootMode::Hinted).ok();
         }
         match attempt {
             Some(r) if r.outcome == Outcome::Converged => {
@@ -218,19 +218,6 @@ fn continuation(
         }
     }
     None
-}
-
-/// A Newton solve with R2 recorded at every iterate.
-/// A Newton solve with R2 recorded at every iterate.
-fn run(
-    disc: &Discretisation,
-    lu: &mut SparseLu,
-    x0: Vec<f64>,
-    hints: &[Option<f64>],
-    options: &SolverOptions,
-    mode: RootMode,
-) -> Result<NewtonRun> {
-    newton(disc, lu, x0, hints, options, mode)
 }
 
 /// Solves the problem from the automatic initial guess or from `guess`.
@@ -261,7 +248,7 @@ pub fn solve(
         None => automatic_guess(&disc),
     };
     // The direct solve; its error (an inadmissible guess, no local state) is kept for the report.
-    let direct = start.and_then(|(x0, hints)| run(&disc, &mut lu, x0, &hints, options, RootMode::Hinted));
+    let direct = start.and_then(|(x0, hints)| newton(&disc, &mut lu, x0, &hints, options, RootMode::Hinted));
     let mut iterations = direct.as_ref().map_or(0, |r| r.iterations);
     let mut continuation_steps = 0;
     let mut continuation_parameter = None;
@@ -303,7 +290,7 @@ pub fn solve(
         // Verify the F1 branch with the rheology crate's scan; re-solve with the scan if it differs.
         let check = disc.evaluate(&result.x, &result.ev.f1, true, RootMode::Scan)?;
         if check.max_abs() >= options.tolerance {
-            let again = run(&disc, &mut lu, result.x.clone(), &result.ev.f1, options, RootMode::Scan)?;
+            let again = newton(&disc, &mut lu, result.x.clone(), &result.ev.f1, options, RootMode::Scan)?;
             iterations += again.iterations;
             result = again;
         } else {

@@ -1,7 +1,7 @@
 //! Newton's method with a backtracking line search on ‖E‖₂ that rejects unphysical iterates, and
 //! natural-parameter continuation when a direct solve fails.
 //!
-//! One Newton step solves J δ = −E with the exact Jacobian (dual numbers, [`crate::residual`]) by a
+//! One Newton step solves J δ = −E with the exact Jacobian (dual numbers, see the residual module) by a
 //! sparse LU of the augmented banded system; the step is first shortened so that every v_s stays
 //! in (0, v_s^m) and every T̂ stays positive (at most 90 % of the way to the bound), then halved
 //! until the trial point is admissible (every node's state exists: v_s, T̂, γ̇d > 0 for the
