@@ -23,7 +23,6 @@ use granflow_rheology::{Scalar, StressCoefficient};
 use nalgebra::{Const, U1};
 use num_dual::{DualNum, DualSVec64};
 
-use crate::coefficients::{coefficients_at_root, collisional_fraction};
 use crate::error::{InclineError, Result, is_positive};
 use crate::problem::FlowModel;
 use crate::residual::Discretisation;
@@ -75,9 +74,9 @@ fn stress_coefficient_state<D: Scalar>(
     let f1 = if e.re() >= m.random_loose_void_ratio {
         1.0
     } else {
-        collisional_fraction(m, e.re(), gd.re(), density, hint).map_err(|x| x.to_string())?
+        m.collisional_fraction_with_hint(e.re(), gd.re(), density, hint).map_err(|x| x.to_string())?
     };
-    let c = coefficients_at_root(m, e, gd, density, f1);
+    let c = m.coefficients_at_root(e, gd, density, f1);
     let kt = &m.kinetic;
     let v = solid_fraction(e);
     let t = kt.homogeneous_temperature(v, gd) * c.beta1;
@@ -379,7 +378,7 @@ fn base_slip(disc: &Discretisation, x: &[f64], s: NodeState, tan_t: f64, h: f64)
     };
     let (b1, b2) = match &p.model {
         FlowModel::StressCoefficient(m) => {
-            let c = coefficients_at_root(m, s.e, s.gd, rho, s.f1.unwrap_or(1.0));
+            let c = m.coefficients_at_root(s.e, s.gd, rho, s.f1.unwrap_or(1.0));
             (c.beta1, c.beta2)
         }
         _ => (1.0, 1.0),

@@ -42,7 +42,6 @@
 //! ```
 
 pub mod cases;
-mod coefficients;
 pub mod error;
 mod guess;
 mod linear;

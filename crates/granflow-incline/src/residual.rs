@@ -51,7 +51,6 @@ use granflow_rheology::{Scalar, StressCoefficient};
 use nalgebra::{Const, U1};
 use num_dual::{Dual2_64, Dual64, DualSVec64};
 
-use crate::coefficients::{coefficients_at_root, collisional_fraction, collisional_fraction_scan};
 use crate::error::{InclineError, Result, is_positive};
 use crate::problem::{FlowModel, InclineProblem};
 
@@ -424,14 +423,14 @@ impl Discretisation {
             1.0
         } else {
             let r = match mode {
-                RootMode::Hinted => collisional_fraction(m, e, shear_velocity, rho, hint),
-                RootMode::Scan => collisional_fraction_scan(m, e, shear_velocity, rho),
+                RootMode::Hinted => m.collisional_fraction_with_hint(e, shear_velocity, rho, hint),
+                RootMode::Scan => m.collisional_fraction_f64(e, shear_velocity, rho),
             };
             r.map_err(|err| err.to_string())?
         };
         let mut out = [Slope { re: 0.0, d: [0.0; 2] }; 3];
         if !slopes {
-            let c = coefficients_at_root(m, e, shear_velocity, rho, f1);
+            let c = m.coefficients_at_root(e, shear_velocity, rho, f1);
             for (k, (name, x)) in [("β1", c.beta1), ("β2", c.beta2), ("β3", c.beta3)].into_iter().enumerate()
             {
                 if !x.is_finite() {
@@ -443,7 +442,7 @@ impl Discretisation {
         }
         let ed = DualSVec64::<2>::from_re(e).derivative(0);
         let gd = DualSVec64::<2>::from_re(shear_velocity).derivative(1);
-        let c = coefficients_at_root(m, ed, gd, rho, f1);
+        let c = m.coefficients_at_root(ed, gd, rho, f1);
         for (k, (name, x)) in [("β1", c.beta1), ("β2", c.beta2), ("β3", c.beta3)].into_iter().enumerate() {
             if !x.re.is_finite() {
                 return Err(format!("{name} is not finite"));

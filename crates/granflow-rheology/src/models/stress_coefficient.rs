@@ -29,7 +29,7 @@
 //! and m5 of Eq. 6.15 (the thesis's MATLAB code writes e* and m5 in place of Γ and λ; in every
 //! thesis parameter set they are equal: READING.md #4).
 
-use num_dual::{Dual, implicit_derivative};
+use num_dual::{Dual, Dual64, implicit_derivative};
 use serde::{Deserialize, Serialize};
 
 use super::{check_flow_inputs, finite, finite_positive, min_re};
@@ -324,6 +324,40 @@ impl StressCoefficient {
             });
         }
         let f1_re = self.collisional_fraction_f64(e, gd, density)?;
+        let c = self.coefficients_at_root(void_ratio, shear_velocity, density, f1_re);
+        Ok(StressCoefficients {
+            beta1: finite("beta1", c.beta1, e, gd)?,
+            beta2: finite("beta2", c.beta2, e, gd)?,
+            beta3: finite("beta3", c.beta3, e, gd)?,
+            collisional_fraction: finite("F1", c.collisional_fraction, e, gd)?,
+            critical_void_ratio: finite("e_cs", c.critical_void_ratio, e, gd)?,
+        })
+    }
+
+    /// Stress coefficients at (e, γ̇d, ρ) given the real part `f1_re` of a root of Eq. 6.16 (from
+    /// [`Self::collisional_fraction_f64`] or [`Self::collisional_fraction_with_hint`]), with exact
+    /// derivatives through the implicit F1 (`num_dual::implicit_derivative` of the same residual).
+    /// For e ≥ e* the flow is purely collisional and `f1_re` is ignored (READING.md #8).
+    ///
+    /// No validation and no finiteness checks: for callers (such as the inclined-flow solver) that
+    /// validated the model once and check the outputs themselves; [`Self::coefficients`] is the
+    /// checked entry point.
+    pub fn coefficients_at_root<D: Scalar>(
+        &self,
+        void_ratio: D,
+        shear_velocity: D,
+        density: f64,
+        f1_re: f64,
+    ) -> StressCoefficients<D> {
+        if void_ratio.re() >= self.random_loose_void_ratio {
+            return StressCoefficients {
+                beta1: D::one(),
+                beta2: D::zero(),
+                beta3: D::one(),
+                collisional_fraction: D::one(),
+                critical_void_ratio: D::from(self.random_loose_void_ratio),
+            };
+        }
         let f1: D = implicit_derivative::<_, D, [Dual<D>; 2]>(
             |f1, p: &[Dual<D>; 2]| self.f1_eval(f1, p[0], p[1], density).residual,
             f1_re,
@@ -342,13 +376,62 @@ impl StressCoefficient {
         // Eq. 6.17.
         let beta3 = f1.cbrt() * g1_c * g5 * x.powf(2.0 / 3.0)
             / (beta1 * g1 * g2 * g5_c.powf(2.0 / 3.0) * shear_velocity * shear_velocity * density);
-        Ok(StressCoefficients {
-            beta1: finite("beta1", beta1, e, gd)?,
-            beta2: finite("beta2", beta2, e, gd)?,
-            beta3: finite("beta3", beta3, e, gd)?,
-            collisional_fraction: finite("F1", f1, e, gd)?,
-            critical_void_ratio: finite("e_cs", e_cs, e, gd)?,
-        })
+        StressCoefficients { beta1, beta2, beta3, collisional_fraction: f1, critical_void_ratio: e_cs }
+    }
+
+    /// The smallest root F1 ∈ (0, 1) of Eq. 6.16 at (e, γ̇d) for e < e*, starting from `hint`
+    /// (e.g. the root at the same place in the previous Newton iterate of a flow solver).
+    ///
+    /// Newton's method in y = ln F1 from the hint, accepted only while G' > 0 and X > 0: G(F1) =
+    /// RHS − β1 starts at −β1 < 0 and crosses upward at the smallest root (READING.md #7), so an
+    /// iteration that stays where G rises and converges lands on an upward crossing. That is the
+    /// smallest root unless an earlier pair of roots lies below it; callers that need the
+    /// guarantee verify with [`Self::collisional_fraction_f64`] (the bracketing scan), which is
+    /// also the fallback when there is no hint or Newton leaves that region (about 70 µs against
+    /// a few µs).
+    pub fn collisional_fraction_with_hint(
+        &self,
+        void_ratio: f64,
+        shear_velocity: f64,
+        density: f64,
+        hint: Option<f64>,
+    ) -> Result<f64> {
+        if let Some(f1) = hint.and_then(|h| self.newton_from_hint(void_ratio, shear_velocity, density, h)) {
+            return Ok(f1);
+        }
+        self.collisional_fraction_f64(void_ratio, shear_velocity, density)
+    }
+
+    /// Newton in ln F1 from `hint`; `None` when it leaves the region where G' > 0 and X > 0, or does
+    /// not converge in 40 steps.
+    fn newton_from_hint(&self, e: f64, gd: f64, density: f64, hint: f64) -> Option<f64> {
+        if !(hint > 0.0 && hint < 1.0) {
+            return None;
+        }
+        let factors = self.f1_factors(Dual64::from(e), Dual64::from(gd), density);
+        let mut y = hint.ln();
+        for _ in 0..40 {
+            let f1 = Dual64::from_re(y.exp()).derivative();
+            let ev = self.f1_eval_with(&factors, f1, density);
+            let (g, dg_df1) = (ev.residual.re, ev.residual.eps);
+            if ev.x.re.is_nan() || ev.x.re <= 0.0 || !g.is_finite() || !dg_df1.is_finite() {
+                return None;
+            }
+            let dg_dy = dg_df1 * f1.re;
+            if dg_dy.is_nan() || dg_dy <= 0.0 {
+                return None;
+            }
+            let step = (g / dg_dy).clamp(-1.0, 1.0);
+            y -= step;
+            if y >= 0.0 {
+                return None;
+            }
+            if step.abs() <= 1e-10 {
+                // Quadratic convergence: after a step below 1e-10 the error in ln F1 is at round-off.
+                return Some(y.exp());
+            }
+        }
+        None
     }
 
     /// State at void ratio e, shear velocity γ̇d (m/s) and particle density ρ (kg/m³) (Eq. 6.9,
@@ -527,6 +610,29 @@ mod tests {
             // The dual evaluation takes one Newton step of its own on F1: same value to round-off.
             assert_relative_eq!(de.sigma_z.re(), m.state(e, gd, RHO).unwrap().sigma_z, max_relative = 1e-12);
         }
+    }
+
+    #[test]
+    fn hinted_root_equals_the_scan() {
+        // Hints are the scan's root perturbed by factors 0.5–2 (a Newton step of a flow solver
+        // moves states by far less); bad hints fall back to the scan.
+        let m = table_6_3();
+        let mut checked = 0;
+        for &(e, gd) in &STATES {
+            let reference = m.collisional_fraction_f64(e, gd, RHO).unwrap();
+            for factor in [0.5, 0.9, 1.0, 1.1, 2.0] {
+                let hint = (reference * factor).min(0.999);
+                let f1 = m.collisional_fraction_with_hint(e, gd, RHO, Some(hint)).unwrap();
+                // The same simple root to round-off (bisection to adjacent floats vs Newton).
+                assert_relative_eq!(f1, reference, max_relative = 1e-12);
+                checked += 1;
+            }
+            for hint in [f64::NAN, -1.0, 0.0, 1.0, 1e-300] {
+                let f1 = m.collisional_fraction_with_hint(e, gd, RHO, Some(hint)).unwrap();
+                assert_relative_eq!(f1, reference, max_relative = 1e-12);
+            }
+        }
+        assert_eq!(checked, 5 * STATES.len());
     }
 
     #[test]
