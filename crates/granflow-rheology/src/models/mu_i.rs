@@ -36,8 +36,8 @@ impl MuI {
     /// Jop, Forterre & Pouliquen (2006) glass beads: μ_s = tan 20.9°, μ_2 = tan 32.76°, I_0 = 0.279;
     /// dilatancy φ_max = 0.6, φ_min = 0.4.
     pub const JOP_2006: MuI = MuI {
-        static_friction: 0.381_863_021_752_520_1,
-        limit_friction: 0.643_214_900_448_148_8,
+        static_friction: 0.381_862_867_418_718_8,
+        limit_friction: 0.643_468_384_858_460_7,
         reference_inertial_number: 0.279,
         max_solid_fraction: 0.6,
         min_solid_fraction: 0.4,
@@ -134,5 +134,17 @@ impl MuI {
             coefficients: None,
             regime: Regime::from_inertial_number(i.re()),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jop_2006_constants_are_the_papers_angles() {
+        // Jop, Forterre & Pouliquen (2006): μ_s = tan 20.9°, μ_2 = tan 32.76°.
+        assert!((MuI::JOP_2006.static_friction - 20.9f64.to_radians().tan()).abs() < 1e-15);
+        assert!((MuI::JOP_2006.limit_friction - 32.76f64.to_radians().tan()).abs() < 1e-15);
     }
 }
