@@ -1,2 +1,53 @@
-//! Discrete element engine: polydisperse spheres and rigid clumps with Hertz-Mindlin contacts,
-//! periodic boxes, walls and the shear cells of thesis Ch. 3.
+//! Discrete element engine: polydisperse spheres (rigid clumps next) with Hertz-Mindlin
+//! contacts, periodic boxes, plane walls and prescribed-motion groups — the engine under the
+//! shear cells of thesis Ch. 3.
+//!
+//! # Module map
+//! | module | job |
+//! |---|---|
+//! | [`material`] | species parameters and their mixing (thesis Eq. 3.2b) |
+//! | [`contact`] | contact laws: Hertz-Mindlin PFC form (Eq. 3.1–3.3), calibrated damping, LAMMPS Hooke |
+//! | [`particles`] | structure-of-arrays sphere columns |
+//! | [`domain`], [`wall`], [`group`] | box and periodicity, plane walls, motion groups |
+//! | [`neighbor`] | cell lists, Verlet skin, half pair list, fixed-order CSR |
+//! | [`sim`] | [`Simulation`]: time stepping, force pass, records, contact iteration |
+//! | [`checkpoint`] | bit-exact save/restore |
+//! | [`insertion`] | random non-overlapping polydisperse packing |
+//! | [`io`] | LAMMPS data files in; LAMMPS dumps, VTK, contact dumps out |
+//!
+//! # Quick start
+//! ```
+//! use granflow_dem::{Domain, Material, ParticleSpec, SimConfig, Simulation};
+//! let domain = Domain { lo: [0.0; 3], hi: [0.2, 0.2, 0.2], periodic: [true; 3] };
+//! let mut sim = Simulation::new(SimConfig::new(domain, Material::thesis_table_3_1(), 0.04)).unwrap();
+//! let mut a = ParticleSpec::new([0.05, 0.1, 0.1], 0.02);
+//! a.velocity = [1.0, 0.0, 0.0];
+//! sim.add_particle(a).unwrap();
+//! sim.add_particle(ParticleSpec::new([0.1, 0.1, 0.1], 0.02)).unwrap();
+//! sim.set_time_step_from_safety_factor(0.25).unwrap();
+//! sim.run(100).unwrap();
+//! assert!(sim.thermo().kinetic_energy > 0.0);
+//! ```
+
+pub mod checkpoint;
+pub mod contact;
+pub mod domain;
+pub mod error;
+pub mod group;
+pub mod insertion;
+pub mod io;
+pub mod material;
+pub mod neighbor;
+pub mod particles;
+pub mod sim;
+pub mod vec3;
+pub mod wall;
+
+pub use contact::{ContactModel, HertzDamping, HookeParams, WallMaterial};
+pub use domain::Domain;
+pub use error::DemError;
+pub use group::{GroupId, Load, Motion};
+pub use material::{Material, Mixing};
+pub use particles::{ParticleSpec, Particles};
+pub use sim::{ContactView, SimConfig, Simulation, Thermo, WallContactView};
+pub use wall::PlaneWall;

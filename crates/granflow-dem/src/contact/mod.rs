@@ -1,0 +1,219 @@
+//! Contact laws: a contact = normal + damping + tangential pieces (the LAMMPS GRANULAR split),
+//! the same law for particle–particle and particle–wall contacts.
+//!
+//! * [`hertz`]: Hertz-Mindlin in the PFC3D form of thesis Eq. 3.1–3.2 with either the PFC viscous
+//!   damping of Eq. 3.3 or a damping calibrated so that a binary collision delivers the target
+//!   restitution ([`calibration`]).
+//! * [`hooke`]: linear spring-dashpot with tangential history, LAMMPS `pair gran/hooke/history`.
+//!
+//! Kernels are pure functions of a [`PairInput`] and the contact's history vector; the force
+//! pass picks the law once (`match` on [`LawTable`]) and runs a monomorphised loop.
+
+pub mod calibration;
+pub mod hertz;
+pub mod hooke;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{DemError, check_range};
+use crate::material::{Material, Mixing, effective_moduli};
+use crate::vec3::Vec3;
+
+pub use hertz::{HertzCoeffs, HertzDamping};
+pub use hooke::HookeCoeffs;
+
+/// Geometry and kinematics of one contact, as seen from body `a` (the lower id).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairInput {
+    /// Unit normal from the centre of `a` towards the centre of `b` (or towards the wall).
+    pub normal: Vec3,
+    /// Overlap δ = Ra + Rb − |xb − xa| (m), > 0 in contact.
+    pub overlap: f64,
+    /// Velocity of `a`'s contact point relative to `b`'s (m/s), rotation included.
+    pub relative_velocity: Vec3,
+    /// Effective radius R* = RaRb/(Ra+Rb) (m); Ra for a wall.
+    pub effective_radius: f64,
+    /// Effective mass m* (kg): ma·mb/(ma+mb); the mobile body's mass when the other is a wall or
+    /// a non-integrated (fixed or prescribed-motion) particle.
+    pub effective_mass: f64,
+}
+
+/// Result of one contact evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairOutput {
+    /// Total contact force on `a` (N); the force on `b` is its negative.
+    pub force: Vec3,
+    /// Tangential part of the force on `a` (N); torques are Ra·(n × Ft) on `a` and Rb·(n × Ft) on `b`.
+    pub tangential: Vec3,
+    /// Total normal force magnitude (elastic + damping, repulsive positive; N).
+    pub normal_force: f64,
+    /// True when the Coulomb limit was reached this step.
+    pub sliding: bool,
+}
+
+/// A contact kernel: evaluates one contact and updates its history vector.
+pub trait ContactKernel: Sync + Send + Copy {
+    /// Evaluates the contact. `history` is the law's per-contact history (shear force for
+    /// Hertz-Mindlin, shear displacement for LAMMPS Hooke), expressed in `a`'s frame.
+    fn evaluate(&self, input: &PairInput, history: &mut Vec3, dt: f64) -> PairOutput;
+    /// Stiffness-like scale used for stable-time-step estimates: the normal stiffness (N/m)
+    /// at overlap `overlap` and effective radius `effective_radius`.
+    fn normal_stiffness(&self, effective_radius: f64, overlap: f64) -> f64;
+}
+
+/// The contact law of a simulation, as configured by the user.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "law", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ContactModel {
+    /// Hertz-Mindlin, PFC form (thesis Eq. 3.1–3.2), with the chosen damping.
+    HertzMindlin {
+        /// Damping form (`pfc` = thesis Eq. 3.3; `calibrated` = delivers the restitution).
+        #[serde(default)]
+        damping: HertzDamping,
+        /// How two materials mix (`pfc` = thesis Eq. 3.2b, `hertz` = textbook).
+        #[serde(default)]
+        mixing: Mixing,
+    },
+    /// Linear spring-dashpot with shear history, exactly LAMMPS `pair gran/hooke/history`.
+    Hooke(HookeParams),
+}
+
+impl Default for ContactModel {
+    fn default() -> Self {
+        ContactModel::HertzMindlin { damping: HertzDamping::Pfc, mixing: Mixing::Pfc }
+    }
+}
+
+/// Parameters of the LAMMPS `gran/hooke/history` law (LAMMPS `pair_gran` documentation):
+/// F = (kn δ − m* γn vn) n − (kt Δs + m* γt vt), |Ft| ≤ μ|Fn|.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HookeParams {
+    /// Normal spring constant kn, N/m, in (0, ∞).
+    pub kn: f64,
+    /// Tangential spring constant kt, N/m; LAMMPS default (None) is 2/7 kn.
+    #[serde(default)]
+    pub kt: Option<f64>,
+    /// Normal damping γn, 1/s, in [0, ∞).
+    pub gamma_n: f64,
+    /// Tangential damping γt, 1/s; LAMMPS default (None) is γn/2.
+    #[serde(default)]
+    pub gamma_t: Option<f64>,
+    /// Friction coefficient μ (LAMMPS `xmu`), in [0, ∞).
+    pub friction: f64,
+    /// LAMMPS `dampflag`: include tangential damping (the chute benchmark uses `false`).
+    #[serde(default = "yes")]
+    pub tangential_damping: bool,
+    /// LAMMPS `limit_damping`: clamp the total normal force at zero (no attraction). LAMMPS
+    /// default is off.
+    #[serde(default)]
+    pub limit_damping: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl HookeParams {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), DemError> {
+        check_range("contact.kn", self.kn, 0.0, f64::INFINITY, true, true)?;
+        if let Some(kt) = self.kt {
+            check_range("contact.kt", kt, 0.0, f64::INFINITY, false, true)?;
+        }
+        check_range("contact.gamma_n", self.gamma_n, 0.0, f64::INFINITY, false, true)?;
+        if let Some(g) = self.gamma_t {
+            check_range("contact.gamma_t", g, 0.0, f64::INFINITY, false, true)?;
+        }
+        check_range("contact.friction", self.friction, 0.0, f64::INFINITY, false, true)
+    }
+}
+
+/// A wall's material: rigid (only the particle deforms) or a species of the material table.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallMaterial {
+    /// A rigid wall: E* = E/(1−ν²), G* = G/(2−ν) of the particle (Johnson 1985).
+    Rigid,
+    /// The wall is treated like a particle of the touching particle's own species and of
+    /// infinite radius (R* = R); this is the PFC3D convention of using the ball's properties.
+    #[default]
+    SameAsParticle,
+}
+
+/// Contact coefficients of every species pair and every species–wall pair, mixed once.
+#[derive(Clone, Debug)]
+pub enum LawTable {
+    /// Hertz-Mindlin tables.
+    Hertz {
+        /// ns × ns pair coefficients (row-major).
+        pairs: Vec<HertzCoeffs>,
+        /// ns × nwalls wall coefficients (species-major).
+        walls: Vec<HertzCoeffs>,
+    },
+    /// LAMMPS Hooke tables.
+    Hooke {
+        /// ns × ns pair coefficients.
+        pairs: Vec<HookeCoeffs>,
+        /// ns × nwalls wall coefficients.
+        walls: Vec<HookeCoeffs>,
+    },
+}
+
+/// What a wall contributes to the mixing of a contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallContactSpec {
+    /// Wall elasticity.
+    pub material: WallMaterial,
+    /// Wall friction coefficient (the contact uses min(μ_particle, μ_wall)).
+    pub friction: f64,
+}
+
+impl LawTable {
+    /// Mixes the coefficients of every pair. `species` is the material table.
+    pub fn build(
+        model: &ContactModel,
+        species: &[Material],
+        walls: &[WallContactSpec],
+    ) -> Result<Self, DemError> {
+        let ns = species.len();
+        match *model {
+            ContactModel::HertzMindlin { damping, mixing } => {
+                let mut pairs = Vec::with_capacity(ns * ns);
+                for a in species {
+                    for b in species {
+                        let (e, g) = effective_moduli(a, Some(b), mixing);
+                        let mu = a.friction.min(b.friction);
+                        let eps = a.restitution.min(b.restitution);
+                        pairs.push(HertzCoeffs::new(e, g, mu, eps, damping)?);
+                    }
+                }
+                let mut wl = Vec::with_capacity(ns * walls.len());
+                for a in species {
+                    for w in walls {
+                        let (e, g) = match w.material {
+                            WallMaterial::Rigid => effective_moduli(a, None, mixing),
+                            WallMaterial::SameAsParticle => effective_moduli(a, Some(a), mixing),
+                        };
+                        wl.push(HertzCoeffs::new(e, g, a.friction.min(w.friction), a.restitution, damping)?);
+                    }
+                }
+                Ok(LawTable::Hertz { pairs, walls: wl })
+            }
+            ContactModel::Hooke(p) => {
+                p.validate()?;
+                let c = HookeCoeffs::from_params(&p);
+                let pairs = vec![c; ns * ns];
+                let mut wl = Vec::with_capacity(ns * walls.len());
+                for _ in species {
+                    for w in walls {
+                        let mut cw = c;
+                        cw.friction = c.friction.min(w.friction);
+                        wl.push(cw);
+                    }
+                }
+                Ok(LawTable::Hooke { pairs, walls: wl })
+            }
+        }
+    }
+}

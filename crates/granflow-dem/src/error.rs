@@ -1,0 +1,71 @@
+//! The crate's error type: every variant names the offending field, its value and the valid range.
+
+/// Errors of the DEM engine (bad input, impossible set-ups, unreadable files).
+#[derive(Debug, thiserror::Error)]
+pub enum DemError {
+    /// A parameter is outside its valid range.
+    #[error("{field} = {value} is out of range: {expected}")]
+    OutOfRange {
+        /// Dotted name of the parameter (e.g. `material.poisson_ratio`).
+        field: String,
+        /// The rejected value.
+        value: f64,
+        /// The valid range, in words.
+        expected: String,
+    },
+    /// A set-up that cannot be simulated (e.g. a periodic box shorter than two cut-offs).
+    #[error("invalid set-up: {0}")]
+    InvalidSetup(String),
+    /// Random insertion could not place all particles.
+    #[error(
+        "random insertion placed only {placed} of {requested} particles after {attempts} attempts; enlarge the region or lower the count"
+    )]
+    InsertionFailed {
+        /// Particles placed.
+        placed: usize,
+        /// Particles requested.
+        requested: usize,
+        /// Attempts made.
+        attempts: usize,
+    },
+    /// A file in a supported format could not be parsed.
+    #[error("parse error at line {line}: {message}")]
+    Parse {
+        /// 1-based line number.
+        line: usize,
+        /// What was wrong.
+        message: String,
+    },
+    /// A checkpoint could not be decoded.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+    /// An I/O error while reading or writing a stream.
+    #[error("I/O: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// Checks that `value` is finite and inside `[lo, hi]` (with open ends where asked).
+pub(crate) fn check_range(
+    field: &str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    open_lo: bool,
+    open_hi: bool,
+) -> Result<(), DemError> {
+    let ok_lo = if open_lo { value > lo } else { value >= lo };
+    let ok_hi = if open_hi { value < hi } else { value <= hi };
+    if value.is_finite() && ok_lo && ok_hi {
+        Ok(())
+    } else {
+        Err(DemError::OutOfRange {
+            field: field.to_string(),
+            value,
+            expected: format!(
+                "{}{lo}, {hi}{}",
+                if open_lo { "(" } else { "[" },
+                if open_hi { ")" } else { "]" }
+            ),
+        })
+    }
+}

@@ -1,0 +1,293 @@
+//! Neighbour search: cell lists with a Verlet skin, a half pair list and a fixed-order CSR.
+//!
+//! * Cells are at least (2 R_max + skin) wide, so a polydisperse packing only pays for the
+//!   largest size in the stencil width (27 cells), not in the number of candidate pairs per
+//!   small sphere: the candidates are those within one cell of it.
+//! * Along a periodic axis the grid spans the box; along an open axis it spans the particles'
+//!   current extent (rebuilt each time).
+//! * Each pair is stored once, oriented so that `a` has the lower stable id (the history
+//!   convention), with the periodic image of `b` as a shift index into 27 shift vectors.
+//! * Pairs are produced in particle order, block by block in parallel and concatenated in block
+//!   order, so the list (and everything summed over it) is identical for any thread count.
+//! * The CSR lists, for each particle, the indices of its pairs in pair order (bit 31 set when
+//!   the particle is `b`); the force gather runs over it in that fixed order.
+
+use rayon::prelude::*;
+
+use crate::domain::Domain;
+use crate::vec3::{Vec3, norm2, sub};
+
+/// The 27 periodic shift vectors; index = (sx+1) + 3(sy+1) + 9(sz+1) for images s ∈ {−1, 0, 1}.
+pub(crate) fn shift_table(domain: &Domain) -> [Vec3; 27] {
+    let l = domain.lengths();
+    let mut t = [[0.0; 3]; 27];
+    for (k, v) in t.iter_mut().enumerate() {
+        let s = [(k % 3) as f64 - 1.0, ((k / 3) % 3) as f64 - 1.0, (k / 9) as f64 - 1.0];
+        *v = [s[0] * l[0], s[1] * l[1], s[2] * l[2]];
+    }
+    t
+}
+
+/// Index of the shift with every image negated.
+#[inline]
+pub(crate) fn negate_shift(k: u8) -> u8 {
+    26 - k
+}
+
+/// A uniform cell grid over the particles.
+pub(crate) struct CellGrid {
+    lo: Vec3,
+    inv_size: Vec3,
+    n: [usize; 3],
+    periodic: [bool; 3],
+}
+
+impl CellGrid {
+    /// Grid with cells at least `min_cell` wide (capped so that cells ≤ 4 N + 64).
+    pub(crate) fn new(domain: &Domain, positions: &[Vec3], min_cell: f64) -> Self {
+        let mut lo = [0.0; 3];
+        let mut len = [0.0; 3];
+        for k in 0..3 {
+            if domain.periodic[k] {
+                lo[k] = domain.lo[k];
+                len[k] = domain.hi[k] - domain.lo[k];
+            } else {
+                let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+                for x in positions {
+                    a = a.min(x[k]);
+                    b = b.max(x[k]);
+                }
+                if !a.is_finite() {
+                    a = domain.lo[k];
+                    b = domain.hi[k];
+                }
+                lo[k] = a - 1e-9 * (1.0 + a.abs());
+                len[k] = (b - lo[k]).max(min_cell) * (1.0 + 1e-12) + 1e-12;
+            }
+        }
+        let mut cell = min_cell;
+        let cap = 4 * positions.len() + 64;
+        let count = |c: f64| -> [usize; 3] {
+            let mut n = [1usize; 3];
+            for k in 0..3 {
+                n[k] = ((len[k] / c).floor() as usize).max(1);
+            }
+            n
+        };
+        let mut n = count(cell);
+        while n[0] * n[1] * n[2] > cap {
+            cell *= 1.26;
+            n = count(cell);
+        }
+        let inv_size = [n[0] as f64 / len[0], n[1] as f64 / len[1], n[2] as f64 / len[2]];
+        Self { lo, inv_size, n, periodic: domain.periodic }
+    }
+
+    #[inline]
+    fn coords(&self, x: &Vec3) -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            let f = ((x[k] - self.lo[k]) * self.inv_size[k]).floor();
+            c[k] = if f < 0.0 { 0 } else { (f as usize).min(self.n[k] - 1) };
+        }
+        c
+    }
+
+    /// Linear cell index of a position.
+    #[inline]
+    pub(crate) fn index(&self, x: &Vec3) -> usize {
+        let c = self.coords(x);
+        c[0] + self.n[0] * (c[1] + self.n[1] * c[2])
+    }
+
+    pub(crate) fn num_cells(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+}
+
+/// Counting sort of particles by cell: returns (cell_start, members) with members in index order
+/// within each cell (stable).
+pub(crate) fn bin(grid: &CellGrid, positions: &[Vec3]) -> (Vec<u32>, Vec<u32>, Vec<u32>) {
+    let nc = grid.num_cells();
+    let cell_of: Vec<u32> = positions.par_iter().map(|x| grid.index(x) as u32).collect();
+    let mut start = vec![0u32; nc + 1];
+    for &c in &cell_of {
+        start[c as usize + 1] += 1;
+    }
+    for k in 0..nc {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut members = vec![0u32; positions.len()];
+    for (i, &c) in cell_of.iter().enumerate() {
+        members[fill[c as usize] as usize] = i as u32;
+        fill[c as usize] += 1;
+    }
+    (start, members, cell_of)
+}
+
+/// A candidate pair found by the search.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct RawPair {
+    pub a: u32,
+    pub b: u32,
+    pub shift: u8,
+}
+
+/// Finds all pairs with |x_b + shift − x_a| < R_a + R_b + skin, skipping pairs of two
+/// non-free spheres. Deterministic order (independent of the thread count).
+pub(crate) fn find_pairs(
+    domain: &Domain,
+    positions: &[Vec3],
+    radius: &[f64],
+    free: &[bool],
+    ids: &[u32],
+    skin: f64,
+) -> Vec<RawPair> {
+    let n = positions.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let rmax = radius.iter().cloned().fold(0.0, f64::max);
+    let grid = CellGrid::new(domain, positions, 2.0 * rmax + skin);
+    let (start, members, cell_of) = bin(&grid, positions);
+    let shifts = shift_table(domain);
+    let gn = grid.n;
+    const BLOCK: usize = 512;
+    let blocks: Vec<Vec<RawPair>> = (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|blk| {
+            let mut out = Vec::with_capacity(BLOCK * 8);
+            for i in blk * BLOCK..((blk + 1) * BLOCK).min(n) {
+                let c = cell_of[i] as usize;
+                let cc = [c % gn[0], (c / gn[0]) % gn[1], c / (gn[0] * gn[1])];
+                let xi = positions[i];
+                let ri = radius[i];
+                for oz in -1i64..=1 {
+                    for oy in -1i64..=1 {
+                        for ox in -1i64..=1 {
+                            let o = [ox, oy, oz];
+                            let mut nc = [0usize; 3];
+                            let mut img = [0i64; 3];
+                            let mut skip = false;
+                            for k in 0..3 {
+                                let m = cc[k] as i64 + o[k];
+                                let nk = gn[k] as i64;
+                                if m < 0 || m >= nk {
+                                    if !grid.periodic[k] {
+                                        skip = true;
+                                        break;
+                                    }
+                                    img[k] = if m < 0 { -1 } else { 1 };
+                                    nc[k] = m.rem_euclid(nk) as usize;
+                                } else {
+                                    nc[k] = m as usize;
+                                }
+                            }
+                            if skip {
+                                continue;
+                            }
+                            // Small periodic grids (1 or 2 cells) reach the same cell through two
+                            // offsets; only distinct (cell, image) combinations are visited because
+                            // the image differs between them.
+                            let sidx = ((img[0] + 1) + 3 * (img[1] + 1) + 9 * (img[2] + 1)) as u8;
+                            let sh = shifts[sidx as usize];
+                            let cell = nc[0] + gn[0] * (nc[1] + gn[1] * nc[2]);
+                            for &j in &members[start[cell] as usize..start[cell + 1] as usize] {
+                                let j = j as usize;
+                                if j <= i || (!free[i] && !free[j]) {
+                                    continue;
+                                }
+                                let xj = [
+                                    positions[j][0] + sh[0],
+                                    positions[j][1] + sh[1],
+                                    positions[j][2] + sh[2],
+                                ];
+                                let cut = ri + radius[j] + skin;
+                                if norm2(sub(xj, xi)) < cut * cut {
+                                    if ids[i] < ids[j] {
+                                        out.push(RawPair { a: i as u32, b: j as u32, shift: sidx });
+                                    } else {
+                                        out.push(RawPair {
+                                            a: j as u32,
+                                            b: i as u32,
+                                            shift: negate_shift(sidx),
+                                        });
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let total = blocks.iter().map(|b| b.len()).sum();
+    let mut pairs = Vec::with_capacity(total);
+    for b in blocks {
+        pairs.extend(b);
+    }
+    pairs
+}
+
+/// Builds the CSR of pair indices per particle (bit 31 marks the `b` side).
+pub(crate) fn build_csr(n: usize, pairs_a: &[u32], pairs_b: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; n + 1];
+    for (&a, &b) in pairs_a.iter().zip(pairs_b) {
+        start[a as usize + 1] += 1;
+        start[b as usize + 1] += 1;
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut entries = vec![0u32; 2 * pairs_a.len()];
+    for (p, (&a, &b)) in pairs_a.iter().zip(pairs_b).enumerate() {
+        entries[fill[a as usize] as usize] = p as u32;
+        fill[a as usize] += 1;
+        entries[fill[b as usize] as usize] = p as u32 | (1 << 31);
+        fill[b as usize] += 1;
+    }
+    (start, entries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute(domain: &Domain, x: &[Vec3], r: &[f64], skin: f64) -> Vec<(u32, u32)> {
+        let mut v = Vec::new();
+        for i in 0..x.len() {
+            for j in i + 1..x.len() {
+                let d = domain.minimum_image(sub(x[j], x[i]));
+                let c = r[i] + r[j] + skin;
+                if norm2(d) < c * c {
+                    v.push((i as u32, j as u32));
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn cell_search_equals_brute_force_polydisperse_periodic() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let domain = Domain { lo: [0.0; 3], hi: [6.0, 5.0, 7.0], periodic: [true, true, false] };
+        let n = 400;
+        let x: Vec<Vec3> = (0..n)
+            .map(|_| [rng.random::<f64>() * 6.0, rng.random::<f64>() * 5.0, rng.random::<f64>() * 7.0])
+            .collect();
+        let r: Vec<f64> = (0..n).map(|_| 0.1 + 0.2 * rng.random::<f64>()).collect();
+        let free = vec![true; n];
+        let ids: Vec<u32> = (0..n as u32).rev().collect();
+        let mut got: Vec<(u32, u32)> = find_pairs(&domain, &x, &r, &free, &ids, 0.05)
+            .iter()
+            .map(|p| (p.a.min(p.b), p.a.max(p.b)))
+            .collect();
+        got.sort();
+        let want = brute(&domain, &x, &r, 0.05);
+        assert_eq!(got, want);
+    }
+}

@@ -1,0 +1,1141 @@
+//! The simulation: state, time stepping (velocity Verlet), neighbour-list maintenance, the force
+//! pass and the records (group and wall loads) that controllers read.
+//!
+//! # Step
+//! 1. Half kick and drift of free spheres: v += ½Δt (F/m + g), ω += ½Δt T/I, x += Δt v.
+//!    Prescribed groups move rigidly with their V, Ω; walls translate with their velocity.
+//! 2. Rebuild the neighbour list if any sphere (plus the fastest wall) moved more than half the
+//!    skin since the last build; every `sort_interval` rebuilds re-sort the columns by cell.
+//! 3. Force pass: each pair's force is computed in parallel into its own slot (no shared
+//!    writes), then each particle gathers its slots over a fixed-order CSR. Wall contacts follow
+//!    in fixed order. Results do not depend on the number of threads.
+//! 4. Record the load on every group and wall.
+//! 5. Second half kick of free spheres.
+
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::contact::{ContactKernel, ContactModel, LawTable, PairInput, WallContactSpec};
+use crate::domain::Domain;
+use crate::error::{DemError, check_range};
+use crate::group::{Group, GroupId, Load, Motion};
+use crate::material::Material;
+use crate::neighbor::{self, RawPair};
+use crate::particles::{ParticleSpec, Particles};
+use crate::vec3::{Vec3, add, axpy, cross, dot, norm2, rotate, scale, sub};
+use crate::wall::PlaneWall;
+
+/// State bit: the pair is in contact.
+const IN_CONTACT: u8 = 1;
+/// State bit: the contact slid this step.
+const SLIDING: u8 = 2;
+
+/// Per-pair slot written by the force pass (one writer per slot).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Slot {
+    /// Contact history (law specific), in `a`'s frame.
+    pub hist: Vec3,
+    /// Force on `a`, N.
+    pub force: Vec3,
+    /// n × Ft, N (torque on a sphere = its radius × this).
+    pub cross: Vec3,
+    /// Total normal force, N.
+    pub normal_force: f64,
+    /// State bits.
+    pub state: u8,
+}
+
+#[derive(Clone, Debug, Default)]
+struct PairList {
+    a: Vec<u32>,
+    b: Vec<u32>,
+    shift: Vec<u8>,
+    slots: Vec<Slot>,
+    csr_start: Vec<u32>,
+    csr: Vec<u32>,
+}
+
+#[derive(Clone, Debug, Default)]
+struct WallList {
+    p: Vec<u32>,
+    w: Vec<u16>,
+    slots: Vec<Slot>,
+}
+
+/// Settings of a simulation that are fixed when it is built.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimConfig {
+    /// The box.
+    pub domain: Domain,
+    /// Material table (species 0, 1, …).
+    pub species: Vec<Material>,
+    /// Contact law.
+    pub contact: ContactModel,
+    /// Gravity g, m/s².
+    pub gravity: Vec3,
+    /// Verlet skin, m (> 0).
+    pub skin: f64,
+    /// Re-sort the columns by cell every this many neighbour rebuilds (0 = never).
+    pub sort_interval: u32,
+}
+
+impl SimConfig {
+    /// A configuration with one species, no gravity, the default Hertz-Mindlin PFC law and a
+    /// skin of 0.1 × `typical_diameter`.
+    pub fn new(domain: Domain, material: Material, typical_diameter: f64) -> Self {
+        Self {
+            domain,
+            species: vec![material],
+            contact: ContactModel::default(),
+            gravity: [0.0; 3],
+            skin: 0.1 * typical_diameter,
+            sort_interval: 20,
+        }
+    }
+}
+
+/// One contact between two spheres, as seen from `a` (the lower id). For stress tensors
+/// (Σ f ⊗ l / V), coordination numbers and sliding fractions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactView {
+    /// Current index of `a` in the particle columns.
+    pub index_a: usize,
+    /// Current index of `b`.
+    pub index_b: usize,
+    /// Stable id of `a` (lower).
+    pub id_a: u32,
+    /// Stable id of `b`.
+    pub id_b: u32,
+    /// Branch vector from the centre of `a` to the (periodic image of the) centre of `b`, m.
+    pub branch: Vec3,
+    /// Overlap δ, m.
+    pub overlap: f64,
+    /// Force on `a` exerted by `b`, N (the force on `b` is its negative).
+    pub force: Vec3,
+    /// Total normal force magnitude, N.
+    pub normal_force: f64,
+    /// The contact reached the Coulomb limit this step.
+    pub sliding: bool,
+}
+
+/// One sphere–wall contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallContactView {
+    /// Current index of the sphere.
+    pub index: usize,
+    /// Stable id of the sphere.
+    pub id: u32,
+    /// Wall index.
+    pub wall: usize,
+    /// From the sphere centre to the contact point on the plane, m.
+    pub branch: Vec3,
+    /// Overlap δ = R − distance, m.
+    pub overlap: f64,
+    /// Force on the sphere, N.
+    pub force: Vec3,
+    /// Normal force magnitude, N.
+    pub normal_force: f64,
+    /// Sliding this step.
+    pub sliding: bool,
+}
+
+/// Kinetic and contact summary of the current state.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Thermo {
+    /// Step counter.
+    pub step: u64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Translational kinetic energy of free spheres, J.
+    pub kinetic_energy: f64,
+    /// Rotational kinetic energy of free spheres, J.
+    pub rotational_energy: f64,
+    /// Sphere–sphere contacts.
+    pub contacts: usize,
+    /// Sliding sphere–sphere contacts.
+    pub sliding_contacts: usize,
+    /// Sphere–wall contacts.
+    pub wall_contacts: usize,
+    /// Largest overlap / (2 R̄) of any contact (a resolution check; well below 0.01 is typical).
+    pub max_relative_overlap: f64,
+}
+
+/// A DEM simulation of spheres.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    cfg: SimConfig,
+    law: LawTable,
+    /// Sphere columns. Read freely; change positions/velocities only between steps (the engine
+    /// notices moved particles through the skin check).
+    pub particles: Particles,
+    walls: Vec<PlaneWall>,
+    wall_loads: Vec<Load>,
+    groups: Vec<Group>,
+    group_members: Vec<Vec<u32>>,
+    free: Vec<bool>,
+    eff_inv_mass: Vec<f64>,
+    dt: f64,
+    time: f64,
+    step: u64,
+    next_id: u32,
+    rebuilds: u64,
+    rebuilds_since_sort: u32,
+    ref_positions: Vec<Vec3>,
+    wall_ref_points: Vec<Vec3>,
+    pairs: PairList,
+    wall_pairs: WallList,
+    list_valid: bool,
+    forces_valid: bool,
+    id_index: Vec<u32>,
+    /// Random stream owned by the simulation (for controllers and insertions during a run);
+    /// saved in checkpoints.
+    pub rng: Xoshiro256PlusPlus,
+}
+
+impl Simulation {
+    /// Builds an empty simulation. Group 0 (`"free"`, [`Motion::Free`]) exists from the start.
+    pub fn new(cfg: SimConfig) -> Result<Self, DemError> {
+        cfg.domain.validate()?;
+        if cfg.species.is_empty() {
+            return Err(DemError::InvalidSetup("at least one material (species) is required".into()));
+        }
+        for (k, m) in cfg.species.iter().enumerate() {
+            m.validate(&format!("species[{k}]"))?;
+        }
+        check_range("skin", cfg.skin, 0.0, f64::INFINITY, true, true)?;
+        for k in 0..3 {
+            check_range(
+                &format!("gravity[{k}]"),
+                cfg.gravity[k],
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                true,
+                true,
+            )?;
+        }
+        let law = LawTable::build(&cfg.contact, &cfg.species, &[])?;
+        Ok(Self {
+            cfg,
+            law,
+            particles: Particles::default(),
+            walls: Vec::new(),
+            wall_loads: Vec::new(),
+            groups: vec![Group {
+                name: "free".into(),
+                motion: Motion::Free,
+                velocity: [0.0; 3],
+                angular_velocity: [0.0; 3],
+                center: [0.0; 3],
+                force: [0.0; 3],
+                torque: [0.0; 3],
+            }],
+            group_members: vec![Vec::new()],
+            free: Vec::new(),
+            eff_inv_mass: Vec::new(),
+            dt: 0.0,
+            time: 0.0,
+            step: 0,
+            next_id: 1,
+            rebuilds: 0,
+            rebuilds_since_sort: 0,
+            ref_positions: Vec::new(),
+            wall_ref_points: Vec::new(),
+            pairs: PairList::default(),
+            wall_pairs: WallList::default(),
+            list_valid: false,
+            forces_valid: false,
+            id_index: Vec::new(),
+            rng: Xoshiro256PlusPlus::seed_from_u64(0),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+
+    /// Adds a motion group and returns its id. Prescribed groups start at rest with the given centre.
+    pub fn add_group(&mut self, name: &str, motion: Motion, center: Vec3) -> GroupId {
+        self.groups.push(Group {
+            name: name.to_string(),
+            motion,
+            velocity: [0.0; 3],
+            angular_velocity: [0.0; 3],
+            center,
+            force: [0.0; 3],
+            torque: [0.0; 3],
+        });
+        self.group_members.push(Vec::new());
+        (self.groups.len() - 1) as GroupId
+    }
+
+    /// The groups (with their last recorded loads).
+    pub fn groups(&self) -> &[Group] {
+        &self.groups
+    }
+
+    /// Sets the rigid velocity of a prescribed group for the coming steps (a controller calls
+    /// this before each step). Errors for unknown or free groups.
+    pub fn set_group_velocity(
+        &mut self,
+        group: GroupId,
+        velocity: Vec3,
+        angular_velocity: Vec3,
+    ) -> Result<(), DemError> {
+        let g = self
+            .groups
+            .get_mut(group as usize)
+            .ok_or_else(|| DemError::InvalidSetup(format!("no group {group}")))?;
+        if g.motion != Motion::Prescribed {
+            return Err(DemError::InvalidSetup(format!("group {group} ({}) is not prescribed", g.name)));
+        }
+        g.velocity = velocity;
+        g.angular_velocity = angular_velocity;
+        Ok(())
+    }
+
+    /// Total contact force and torque (about its centre) on a group at the last force pass.
+    pub fn group_load(&self, group: GroupId) -> Load {
+        let g = &self.groups[group as usize];
+        Load { force: g.force, torque: g.torque }
+    }
+
+    /// Indices of a group's spheres (valid until the next step).
+    pub fn group_members(&self, group: GroupId) -> &[u32] {
+        &self.group_members[group as usize]
+    }
+
+    /// Adds an infinite plane wall; returns its index.
+    pub fn add_wall(&mut self, mut wall: PlaneWall) -> Result<usize, DemError> {
+        let l = norm2(wall.normal).sqrt();
+        if !(l > 0.0) || !l.is_finite() {
+            return Err(DemError::InvalidSetup("wall.normal must be a non-zero finite vector".into()));
+        }
+        check_range("wall.friction", wall.friction, 0.0, f64::INFINITY, false, true)?;
+        wall.normal = scale(wall.normal, 1.0 / l);
+        self.walls.push(wall);
+        self.wall_loads.push(Load::default());
+        self.rebuild_law()?;
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(self.walls.len() - 1)
+    }
+
+    /// The walls.
+    pub fn walls(&self) -> &[PlaneWall] {
+        &self.walls
+    }
+
+    /// Sets a wall's translation velocity.
+    pub fn set_wall_velocity(&mut self, wall: usize, velocity: Vec3) {
+        self.walls[wall].velocity = velocity;
+    }
+
+    /// Force (and torque about the wall point) that the spheres exerted on a wall at the last pass.
+    pub fn wall_load(&self, wall: usize) -> Load {
+        self.wall_loads[wall]
+    }
+
+    fn rebuild_law(&mut self) -> Result<(), DemError> {
+        let specs: Vec<WallContactSpec> = self
+            .walls
+            .iter()
+            .map(|w| WallContactSpec { material: w.material, friction: w.friction })
+            .collect();
+        self.law = LawTable::build(&self.cfg.contact, &self.cfg.species, &specs)?;
+        Ok(())
+    }
+
+    /// Adds a sphere; returns its current index. Errors name the bad field.
+    pub fn add_particle(&mut self, s: ParticleSpec) -> Result<usize, DemError> {
+        check_range("particle.radius", s.radius, 0.0, f64::INFINITY, true, true)?;
+        for k in 0..3 {
+            check_range("particle.position", s.position[k], f64::NEG_INFINITY, f64::INFINITY, true, true)?;
+            check_range("particle.velocity", s.velocity[k], f64::NEG_INFINITY, f64::INFINITY, true, true)?;
+            check_range("particle.spin", s.spin[k], f64::NEG_INFINITY, f64::INFINITY, true, true)?;
+        }
+        let sp = self.cfg.species.get(s.species as usize).ok_or_else(|| {
+            DemError::InvalidSetup(format!("particle.species = {} does not exist", s.species))
+        })?;
+        if s.group as usize >= self.groups.len() {
+            return Err(DemError::InvalidSetup(format!("particle.group = {} does not exist", s.group)));
+        }
+        let rho = s.density.unwrap_or(sp.density);
+        check_range("particle.density", rho, 0.0, f64::INFINITY, true, true)?;
+        let id = match s.id {
+            Some(id) => id,
+            None => self.next_id,
+        };
+        if id as usize >= self.id_index.len() {
+            self.id_index.resize(id as usize + 1, u32::MAX);
+        }
+        if self.id_index[id as usize] != u32::MAX {
+            return Err(DemError::InvalidSetup(format!("particle.id = {id} is used twice")));
+        }
+        self.next_id = self.next_id.max(id + 1);
+        let mass = rho * 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3);
+        let p = &mut self.particles;
+        let k = p.len();
+        p.id.push(id);
+        p.body.push(id);
+        p.group.push(s.group);
+        p.species.push(s.species);
+        p.radius.push(s.radius);
+        p.mass.push(mass);
+        p.inv_mass.push(1.0 / mass);
+        p.inv_inertia.push(1.0 / (0.4 * mass * s.radius * s.radius));
+        p.position.push(s.position);
+        p.velocity.push(s.velocity);
+        p.spin.push(s.spin);
+        p.force.push([0.0; 3]);
+        p.torque.push([0.0; 3]);
+        self.id_index[id as usize] = k as u32;
+        self.refresh_group_tables();
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(k)
+    }
+
+    /// Current index of the sphere with stable id `id`.
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        self.id_index.get(id as usize).copied().filter(|&k| k != u32::MAX).map(|k| k as usize)
+    }
+
+    /// Moves a sphere into another group.
+    pub fn set_particle_group(&mut self, index: usize, group: GroupId) -> Result<(), DemError> {
+        if group as usize >= self.groups.len() {
+            return Err(DemError::InvalidSetup(format!("group {group} does not exist")));
+        }
+        self.particles.group[index] = group;
+        self.refresh_group_tables();
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(())
+    }
+
+    fn refresh_group_tables(&mut self) {
+        let p = &self.particles;
+        self.free = p.group.iter().map(|&g| self.groups[g as usize].motion == Motion::Free).collect();
+        self.eff_inv_mass =
+            p.inv_mass.iter().zip(&self.free).map(|(&im, &f)| if f { im } else { 0.0 }).collect();
+        for m in &mut self.group_members {
+            m.clear();
+        }
+        for (k, &g) in p.group.iter().enumerate() {
+            self.group_members[g as usize].push(k as u32);
+        }
+        for (k, &id) in p.id.iter().enumerate() {
+            self.id_index[id as usize] = k as u32;
+        }
+    }
+
+    /// Time step Δt, s.
+    pub fn time_step(&self) -> f64 {
+        self.dt
+    }
+
+    /// Sets the time step Δt (s, > 0).
+    pub fn set_time_step(&mut self, dt: f64) -> Result<(), DemError> {
+        check_range("time_step", dt, 0.0, f64::INFINITY, true, true)?;
+        self.dt = dt;
+        Ok(())
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Neighbour-list rebuilds so far.
+    pub fn rebuild_count(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// Critical time step: for Hertz-Mindlin the Rayleigh step min πR√(ρ/G)/(0.1631ν + 0.8766)
+    /// (Li et al. 2005, Powder Technol.; the usual DEM estimate), for Hooke the collision time
+    /// π/√(kn/m_min) (the free spring period's half). Multiply by a safety factor (App. A.1: 0.25).
+    pub fn critical_time_step(&self) -> f64 {
+        let p = &self.particles;
+        match &self.cfg.contact {
+            ContactModel::HertzMindlin { .. } => {
+                let mut t = f64::INFINITY;
+                for k in 0..p.len() {
+                    let m = &self.cfg.species[p.species[k] as usize];
+                    let rho = p.mass[k] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3));
+                    let tr = std::f64::consts::PI * p.radius[k] * (rho / m.shear_modulus()).sqrt()
+                        / (0.1631 * m.poisson_ratio + 0.8766);
+                    t = t.min(tr);
+                }
+                t
+            }
+            ContactModel::Hooke(h) => {
+                let mmin = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+                std::f64::consts::PI * (mmin / h.kn).sqrt()
+            }
+        }
+    }
+
+    /// Sets Δt = `safety_factor` × [`Simulation::critical_time_step`].
+    pub fn set_time_step_from_safety_factor(&mut self, safety_factor: f64) -> Result<f64, DemError> {
+        check_range("safety_factor", safety_factor, 0.0, 1.0, true, false)?;
+        if self.particles.is_empty() {
+            return Err(DemError::InvalidSetup("the critical time step needs particles".into()));
+        }
+        let dt = safety_factor * self.critical_time_step();
+        self.set_time_step(dt)?;
+        Ok(dt)
+    }
+
+    /// Advances `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<(), DemError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Advances one step (see the module documentation for the order of operations).
+    pub fn step(&mut self) -> Result<(), DemError> {
+        if !(self.dt > 0.0) {
+            return Err(DemError::InvalidSetup("time_step must be set (> 0) before stepping".into()));
+        }
+        if !self.forces_valid {
+            self.setup()?;
+        }
+        let dt = self.dt;
+        let h = 0.5 * dt;
+        let g = self.cfg.gravity;
+        {
+            let p = &mut self.particles;
+            let free = &self.free;
+            p.velocity
+                .par_iter_mut()
+                .zip(p.position.par_iter_mut())
+                .zip(p.spin.par_iter_mut())
+                .zip(p.force.par_iter())
+                .zip(p.torque.par_iter())
+                .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
+                .zip(free.par_iter())
+                .for_each(|((((((v, x), w), f), t), (im, ii)), fr)| {
+                    if *fr {
+                        *v = [
+                            v[0] + h * (f[0] * im + g[0]),
+                            v[1] + h * (f[1] * im + g[1]),
+                            v[2] + h * (f[2] * im + g[2]),
+                        ];
+                        *w = axpy(*w, h * ii, *t);
+                        *x = axpy(*x, dt, *v);
+                    }
+                });
+        }
+        self.move_prescribed(dt);
+        for w in &mut self.walls {
+            w.point = axpy(w.point, dt, w.velocity);
+        }
+        if self.needs_rebuild() {
+            self.rebuild(true);
+        }
+        self.force_pass(dt);
+        self.record_loads();
+        {
+            let p = &mut self.particles;
+            let free = &self.free;
+            p.velocity
+                .par_iter_mut()
+                .zip(p.spin.par_iter_mut())
+                .zip(p.force.par_iter())
+                .zip(p.torque.par_iter())
+                .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
+                .zip(free.par_iter())
+                .for_each(|(((((v, w), f), t), (im, ii)), fr)| {
+                    if *fr {
+                        *v = [
+                            v[0] + h * (f[0] * im + g[0]),
+                            v[1] + h * (f[1] * im + g[1]),
+                            v[2] + h * (f[2] * im + g[2]),
+                        ];
+                        *w = axpy(*w, h * ii, *t);
+                    }
+                });
+        }
+        self.time += dt;
+        self.step += 1;
+        Ok(())
+    }
+
+    /// Builds the lists and computes the forces of the current state (without history
+    /// increments), as LAMMPS's `setup` does. Called automatically by the first step.
+    pub fn setup(&mut self) -> Result<(), DemError> {
+        self.check_box()?;
+        if !self.list_valid {
+            self.rebuild(false);
+        }
+        self.force_pass(0.0);
+        self.record_loads();
+        self.forces_valid = true;
+        Ok(())
+    }
+
+    fn check_box(&self) -> Result<(), DemError> {
+        let rmax = self.particles.radius.iter().cloned().fold(0.0, f64::max);
+        let cut = 2.0 * rmax + self.cfg.skin;
+        let l = self.cfg.domain.lengths();
+        for k in 0..3 {
+            if self.cfg.domain.periodic[k] && l[k] < 2.0 * cut {
+                return Err(DemError::InvalidSetup(format!(
+                    "periodic box length along axis {k} = {} m is shorter than twice the cut-off 2(2 R_max + skin) = {} m",
+                    l[k],
+                    2.0 * cut
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn move_prescribed(&mut self, dt: f64) {
+        let domain = self.cfg.domain;
+        for (gi, g) in self.groups.iter_mut().enumerate() {
+            if g.motion != Motion::Prescribed {
+                continue;
+            }
+            let v = g.velocity;
+            let om = g.angular_velocity;
+            let rotating = norm2(om) > 0.0;
+            let c_old = g.center;
+            g.center = axpy(g.center, dt, v);
+            let p = &mut self.particles;
+            for &k in &self.group_members[gi] {
+                let k = k as usize;
+                if rotating {
+                    let arm = domain.minimum_image(sub(p.position[k], c_old));
+                    let arm_new = rotate(arm, scale(om, dt));
+                    p.position[k] = add(p.position[k], add(sub(arm_new, arm), scale(v, dt)));
+                    p.velocity[k] = add(v, cross(om, arm_new));
+                } else {
+                    p.position[k] = axpy(p.position[k], dt, v);
+                    p.velocity[k] = v;
+                }
+                p.spin[k] = om;
+            }
+        }
+    }
+
+    fn needs_rebuild(&self) -> bool {
+        if !self.list_valid {
+            return true;
+        }
+        let half = 0.5 * self.cfg.skin;
+        let wmax = self
+            .walls
+            .iter()
+            .zip(&self.wall_ref_points)
+            .map(|(w, r)| norm2(sub(w.point, *r)).sqrt())
+            .fold(0.0, f64::max);
+        if wmax >= half {
+            return true;
+        }
+        let lim = (half - wmax) * (half - wmax);
+        let dmax = self
+            .particles
+            .position
+            .par_iter()
+            .zip(self.ref_positions.par_iter())
+            .map(|(x, r)| norm2(sub(*x, *r)))
+            .reduce(|| 0.0, f64::max);
+        dmax > lim
+    }
+
+    /// Wraps, optionally re-sorts, and rebuilds the pair and wall lists, carrying the history.
+    fn rebuild(&mut self, allow_sort: bool) {
+        let domain = self.cfg.domain;
+        self.particles.position.par_iter_mut().for_each(|x| *x = domain.wrap(*x));
+        if allow_sort && self.cfg.sort_interval > 0 {
+            self.rebuilds_since_sort += 1;
+            if self.rebuilds_since_sort >= self.cfg.sort_interval {
+                self.rebuilds_since_sort = 0;
+                self.spatial_sort();
+            }
+        }
+        let old = self.take_history();
+        let positions = self.particles.position.clone();
+        self.build_lists(&positions);
+        self.apply_history(&old.0, &old.1);
+        self.ref_positions = positions;
+        self.wall_ref_points = self.walls.iter().map(|w| w.point).collect();
+        self.list_valid = true;
+        self.rebuilds += 1;
+    }
+
+    fn spatial_sort(&mut self) {
+        let rmax = self.particles.radius.iter().cloned().fold(0.0, f64::max);
+        let grid =
+            neighbor::CellGrid::new(&self.cfg.domain, &self.particles.position, 2.0 * rmax + self.cfg.skin);
+        let (_, members, _) = neighbor::bin(&grid, &self.particles.position);
+        self.particles.permute(&members);
+        self.refresh_group_tables();
+    }
+
+    /// (sorted pair keys with slots, sorted wall keys with slots) of the current lists.
+    fn take_history(&self) -> (Vec<(u64, Slot)>, Vec<(u64, Slot)>) {
+        let ids = &self.particles.id;
+        let mut ph: Vec<(u64, Slot)> = self
+            .pairs
+            .a
+            .iter()
+            .zip(&self.pairs.b)
+            .zip(&self.pairs.slots)
+            .filter(|(_, s)| s.state & IN_CONTACT != 0 || s.hist != [0.0; 3])
+            .map(|((&a, &b), s)| (pair_key(ids[a as usize], ids[b as usize]), *s))
+            .collect();
+        ph.sort_unstable_by_key(|e| e.0);
+        let mut wh: Vec<(u64, Slot)> = self
+            .wall_pairs
+            .p
+            .iter()
+            .zip(&self.wall_pairs.w)
+            .zip(&self.wall_pairs.slots)
+            .filter(|(_, s)| s.state & IN_CONTACT != 0 || s.hist != [0.0; 3])
+            .map(|((&p, &w), s)| (pair_key(ids[p as usize], w as u32), *s))
+            .collect();
+        wh.sort_unstable_by_key(|e| e.0);
+        (ph, wh)
+    }
+
+    fn apply_history(&mut self, ph: &[(u64, Slot)], wh: &[(u64, Slot)]) {
+        let ids = &self.particles.id;
+        if !ph.is_empty() {
+            let (a, b) = (&self.pairs.a, &self.pairs.b);
+            self.pairs.slots.par_iter_mut().enumerate().for_each(|(k, s)| {
+                let key = pair_key(ids[a[k] as usize], ids[b[k] as usize]);
+                if let Ok(pos) = ph.binary_search_by_key(&key, |e| e.0) {
+                    *s = ph[pos].1;
+                }
+            });
+        }
+        for k in 0..self.wall_pairs.p.len() {
+            let key = pair_key(ids[self.wall_pairs.p[k] as usize], self.wall_pairs.w[k] as u32);
+            if let Ok(pos) = wh.binary_search_by_key(&key, |e| e.0) {
+                self.wall_pairs.slots[k] = wh[pos].1;
+            }
+        }
+    }
+
+    fn build_lists(&mut self, positions: &[Vec3]) {
+        let p = &self.particles;
+        let raw: Vec<RawPair> =
+            neighbor::find_pairs(&self.cfg.domain, positions, &p.radius, &self.free, &p.id, self.cfg.skin);
+        let pl = &mut self.pairs;
+        pl.a = raw.iter().map(|r| r.a).collect();
+        pl.b = raw.iter().map(|r| r.b).collect();
+        pl.shift = raw.iter().map(|r| r.shift).collect();
+        pl.slots = vec![Slot::default(); raw.len()];
+        let (s, e) = neighbor::build_csr(p.len(), &pl.a, &pl.b);
+        pl.csr_start = s;
+        pl.csr = e;
+        // Wall candidates: centre within R + skin of the plane (particle order, then wall order).
+        let wl = &mut self.wall_pairs;
+        wl.p.clear();
+        wl.w.clear();
+        for (k, x) in positions.iter().enumerate() {
+            if !self.free[k] {
+                continue;
+            }
+            for (wi, w) in self.walls.iter().enumerate() {
+                let d = dot(sub(*x, w.point), w.normal);
+                if d < p.radius[k] + self.cfg.skin {
+                    wl.p.push(k as u32);
+                    wl.w.push(wi as u16);
+                }
+            }
+        }
+        wl.slots = vec![Slot::default(); wl.p.len()];
+    }
+
+    fn force_pass(&mut self, dt: f64) {
+        // Take the table out for the pass (moving Vecs allocates nothing), dispatch once.
+        let law = std::mem::replace(&mut self.law, LawTable::Hooke { pairs: Vec::new(), walls: Vec::new() });
+        match &law {
+            LawTable::Hertz { pairs, walls } => self.force_pass_with(pairs, walls, dt),
+            LawTable::Hooke { pairs, walls } => self.force_pass_with(pairs, walls, dt),
+        }
+        self.law = law;
+    }
+
+    fn force_pass_with<K: ContactKernel>(&mut self, table: &[K], wtable: &[K], dt: f64) {
+        let ns = self.cfg.species.len();
+        let nw = self.walls.len();
+        let shifts = neighbor::shift_table(&self.cfg.domain);
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        let p = &self.particles;
+        let eim = &self.eff_inv_mass;
+        let pl = &mut self.pairs;
+        let (pa, pb, psh) = (&pl.a, &pl.b, &pl.shift);
+        pl.slots.par_iter_mut().with_min_len(1024).enumerate().for_each(|(k, slot)| {
+            let a = pa[k] as usize;
+            let b = pb[k] as usize;
+            let sh = shifts[psh[k] as usize];
+            let xa = p.position[a];
+            let xb = p.position[b];
+            let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
+            let ra = p.radius[a];
+            let rb = p.radius[b];
+            let rsum = ra + rb;
+            let r2 = norm2(d);
+            if r2 >= rsum * rsum {
+                *slot = Slot::default();
+                return;
+            }
+            let r = r2.sqrt();
+            let n = scale(d, 1.0 / r);
+            let wa = p.spin[a];
+            let wb = p.spin[b];
+            let wsum = [ra * wa[0] + rb * wb[0], ra * wa[1] + rb * wb[1], ra * wa[2] + rb * wb[2]];
+            let vrel = add(sub(p.velocity[a], p.velocity[b]), cross(wsum, n));
+            let inp = PairInput {
+                normal: n,
+                overlap: rsum - r,
+                relative_velocity: vrel,
+                effective_radius: ra * rb / rsum,
+                effective_mass: 1.0 / (eim[a] + eim[b]),
+            };
+            let c = &table[p.species[a] as usize * ns + p.species[b] as usize];
+            let out = c.evaluate(&inp, &mut slot.hist, dt);
+            slot.force = out.force;
+            slot.cross = cross(n, out.tangential);
+            slot.normal_force = out.normal_force;
+            slot.state = IN_CONTACT | if out.sliding { SLIDING } else { 0 };
+        });
+        // Gather over the fixed-order CSR.
+        let slots = &pl.slots;
+        let (cs, ce) = (&pl.csr_start, &pl.csr);
+        let radius = &p.radius;
+        force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(512).for_each(
+            |(i, (f, t))| {
+                let mut fs = [0.0; 3];
+                let mut ts = [0.0; 3];
+                for &e in &ce[cs[i] as usize..cs[i + 1] as usize] {
+                    let s = &slots[(e & 0x7fff_ffff) as usize];
+                    if s.state == 0 {
+                        continue;
+                    }
+                    if e & (1 << 31) == 0 {
+                        fs = add(fs, s.force);
+                    } else {
+                        fs = sub(fs, s.force);
+                    }
+                    ts = add(ts, s.cross);
+                }
+                *f = fs;
+                *t = scale(ts, radius[i]);
+            },
+        );
+        // Wall contacts, in fixed order.
+        let wl = &mut self.wall_pairs;
+        for load in &mut self.wall_loads {
+            *load = Load::default();
+        }
+        for k in 0..wl.p.len() {
+            let i = wl.p[k] as usize;
+            let w = &self.walls[wl.w[k] as usize];
+            let x = self.particles.position[i];
+            let dist = dot(sub(x, w.point), w.normal);
+            let ri = self.particles.radius[i];
+            let slot = &mut wl.slots[k];
+            if dist >= ri {
+                *slot = Slot::default();
+                continue;
+            }
+            let n = scale(w.normal, -1.0);
+            let om = self.particles.spin[i];
+            let vrel = sub(add(self.particles.velocity[i], cross(scale(om, ri), n)), w.velocity);
+            let inp = PairInput {
+                normal: n,
+                overlap: ri - dist,
+                relative_velocity: vrel,
+                effective_radius: ri,
+                effective_mass: self.particles.mass[i],
+            };
+            let c = &wtable[self.particles.species[i] as usize * nw + wl.w[k] as usize];
+            let out = c.evaluate(&inp, &mut slot.hist, dt);
+            slot.force = out.force;
+            slot.cross = cross(n, out.tangential);
+            slot.normal_force = out.normal_force;
+            slot.state = IN_CONTACT | if out.sliding { SLIDING } else { 0 };
+            force[i] = add(force[i], out.force);
+            torque[i] = axpy(torque[i], ri, slot.cross);
+            let wlk = &mut self.wall_loads[wl.w[k] as usize];
+            wlk.force = sub(wlk.force, out.force);
+            // Torque about the wall point of the reaction at the contact point.
+            let cp = axpy(x, dist, n);
+            let arm = self.cfg.domain.minimum_image(sub(cp, w.point));
+            wlk.torque = sub(wlk.torque, cross(arm, out.force));
+        }
+        self.particles.force = force;
+        self.particles.torque = torque;
+    }
+
+    fn record_loads(&mut self) {
+        let p = &self.particles;
+        for (gi, g) in self.groups.iter_mut().enumerate() {
+            if g.motion == Motion::Free && gi == 0 {
+                continue;
+            }
+            let mut f = [0.0; 3];
+            let mut t = [0.0; 3];
+            for &k in &self.group_members[gi] {
+                let k = k as usize;
+                f = add(f, p.force[k]);
+                let arm = self.cfg.domain.minimum_image(sub(p.position[k], g.center));
+                t = add(t, add(cross(arm, p.force[k]), p.torque[k]));
+            }
+            g.force = f;
+            g.torque = t;
+        }
+    }
+
+    /// Iterates over the sphere–sphere contacts of the last force pass.
+    pub fn contacts(&self) -> impl Iterator<Item = ContactView> + '_ {
+        let shifts = neighbor::shift_table(&self.cfg.domain);
+        let p = &self.particles;
+        let pl = &self.pairs;
+        (0..pl.slots.len()).filter(move |&k| pl.slots[k].state & IN_CONTACT != 0).map(move |k| {
+            let a = pl.a[k] as usize;
+            let b = pl.b[k] as usize;
+            let branch = add(sub(p.position[b], p.position[a]), shifts[pl.shift[k] as usize]);
+            let s = &pl.slots[k];
+            ContactView {
+                index_a: a,
+                index_b: b,
+                id_a: p.id[a],
+                id_b: p.id[b],
+                branch,
+                overlap: p.radius[a] + p.radius[b] - norm2(branch).sqrt(),
+                force: s.force,
+                normal_force: s.normal_force,
+                sliding: s.state & SLIDING != 0,
+            }
+        })
+    }
+
+    /// Iterates over the sphere–wall contacts of the last force pass.
+    pub fn wall_contacts(&self) -> impl Iterator<Item = WallContactView> + '_ {
+        let p = &self.particles;
+        let wl = &self.wall_pairs;
+        (0..wl.slots.len()).filter(move |&k| wl.slots[k].state & IN_CONTACT != 0).map(move |k| {
+            let i = wl.p[k] as usize;
+            let w = &self.walls[wl.w[k] as usize];
+            let dist = dot(sub(p.position[i], w.point), w.normal);
+            let s = &wl.slots[k];
+            WallContactView {
+                index: i,
+                id: p.id[i],
+                wall: wl.w[k] as usize,
+                branch: scale(w.normal, -dist),
+                overlap: p.radius[i] - dist,
+                force: s.force,
+                normal_force: s.normal_force,
+                sliding: s.state & SLIDING != 0,
+            }
+        })
+    }
+
+    /// Number of pairs in the Verlet list (contacts and near misses).
+    pub fn neighbor_pairs(&self) -> usize {
+        self.pairs.a.len()
+    }
+
+    /// Energies and contact counts of the current state.
+    pub fn thermo(&self) -> Thermo {
+        let p = &self.particles;
+        let mut ke = 0.0;
+        let mut kr = 0.0;
+        for k in 0..p.len() {
+            if self.free[k] {
+                ke += 0.5 * p.mass[k] * norm2(p.velocity[k]);
+                kr += 0.5 * norm2(p.spin[k]) / p.inv_inertia[k];
+            }
+        }
+        let mut contacts = 0;
+        let mut sliding = 0;
+        let mut maxov = 0.0f64;
+        for c in self.contacts() {
+            contacts += 1;
+            if c.sliding {
+                sliding += 1;
+            }
+            maxov = maxov.max(c.overlap / (p.radius[c.index_a] + p.radius[c.index_b]));
+        }
+        let mut wc = 0;
+        for c in self.wall_contacts() {
+            wc += 1;
+            maxov = maxov.max(c.overlap / (2.0 * p.radius[c.index]));
+        }
+        Thermo {
+            step: self.step,
+            time: self.time,
+            kinetic_energy: ke,
+            rotational_energy: kr,
+            contacts,
+            sliding_contacts: sliding,
+            wall_contacts: wc,
+            max_relative_overlap: maxov,
+        }
+    }
+
+    /// Total linear momentum of the free spheres, kg m/s.
+    pub fn momentum(&self) -> Vec3 {
+        let p = &self.particles;
+        let mut m = [0.0; 3];
+        for k in 0..p.len() {
+            if self.free[k] {
+                m = axpy(m, p.mass[k], p.velocity[k]);
+            }
+        }
+        m
+    }
+
+    /// True when sphere `index` is integrated (its group is free).
+    pub fn is_free(&self, index: usize) -> bool {
+        self.free[index]
+    }
+}
+
+/// History key of an ordered pair of stable ids (or of a sphere id and a wall index).
+#[inline]
+pub(crate) fn pair_key(a: u32, b: u32) -> u64 {
+    ((a as u64) << 32) | b as u64
+}
+
+/// Everything a checkpoint holds (see [`crate::checkpoint`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct SavedState {
+    pub cfg: SimConfig,
+    pub particles: Particles,
+    pub walls: Vec<PlaneWall>,
+    pub wall_loads: Vec<Load>,
+    pub groups: Vec<Group>,
+    pub dt: f64,
+    pub time: f64,
+    pub step: u64,
+    pub next_id: u32,
+    pub rebuilds: u64,
+    pub rebuilds_since_sort: u32,
+    pub ref_positions: Vec<Vec3>,
+    pub wall_ref_points: Vec<Vec3>,
+    pub pair_keys: Vec<u64>,
+    pub pair_slots: Vec<Slot>,
+    pub wall_keys: Vec<u64>,
+    pub wall_slots: Vec<Slot>,
+    pub list_valid: bool,
+    pub forces_valid: bool,
+    pub rng: Xoshiro256PlusPlus,
+}
+
+impl Simulation {
+    pub(crate) fn save_state(&self) -> SavedState {
+        let ids = &self.particles.id;
+        SavedState {
+            cfg: self.cfg.clone(),
+            particles: self.particles.clone(),
+            walls: self.walls.clone(),
+            wall_loads: self.wall_loads.clone(),
+            groups: self.groups.clone(),
+            dt: self.dt,
+            time: self.time,
+            step: self.step,
+            next_id: self.next_id,
+            rebuilds: self.rebuilds,
+            rebuilds_since_sort: self.rebuilds_since_sort,
+            ref_positions: self.ref_positions.clone(),
+            wall_ref_points: self.wall_ref_points.clone(),
+            pair_keys: self
+                .pairs
+                .a
+                .iter()
+                .zip(&self.pairs.b)
+                .map(|(&a, &b)| pair_key(ids[a as usize], ids[b as usize]))
+                .collect(),
+            pair_slots: self.pairs.slots.clone(),
+            wall_keys: self
+                .wall_pairs
+                .p
+                .iter()
+                .zip(&self.wall_pairs.w)
+                .map(|(&p, &w)| pair_key(ids[p as usize], w as u32))
+                .collect(),
+            wall_slots: self.wall_pairs.slots.clone(),
+            list_valid: self.list_valid,
+            forces_valid: self.forces_valid,
+            rng: self.rng.clone(),
+        }
+    }
+
+    pub(crate) fn from_saved(s: SavedState) -> Result<Self, DemError> {
+        let mut sim = Simulation::new(s.cfg)?;
+        sim.groups = s.groups;
+        sim.group_members = vec![Vec::new(); sim.groups.len()];
+        sim.walls = s.walls;
+        sim.wall_loads = s.wall_loads;
+        sim.rebuild_law()?;
+        sim.particles = s.particles;
+        let maxid = sim.particles.id.iter().cloned().max().unwrap_or(0);
+        sim.id_index = vec![u32::MAX; maxid as usize + 1];
+        sim.refresh_group_tables();
+        sim.dt = s.dt;
+        sim.time = s.time;
+        sim.step = s.step;
+        sim.next_id = s.next_id;
+        sim.rebuilds = s.rebuilds;
+        sim.rebuilds_since_sort = s.rebuilds_since_sort;
+        sim.rng = s.rng;
+        if s.list_valid {
+            if s.ref_positions.len() != sim.particles.len() || s.wall_ref_points.len() != sim.walls.len() {
+                return Err(DemError::Checkpoint("reference positions do not match the particles".into()));
+            }
+            // Rebuild exactly the list that was in use: from the positions it was built from.
+            let cur_walls: Vec<Vec3> = sim.walls.iter().map(|w| w.point).collect();
+            for (w, r) in sim.walls.iter_mut().zip(&s.wall_ref_points) {
+                w.point = *r;
+            }
+            sim.build_lists(&s.ref_positions);
+            for (w, c) in sim.walls.iter_mut().zip(cur_walls) {
+                w.point = c;
+            }
+            let ids = &sim.particles.id;
+            let keys: Vec<u64> = sim
+                .pairs
+                .a
+                .iter()
+                .zip(&sim.pairs.b)
+                .map(|(&a, &b)| pair_key(ids[a as usize], ids[b as usize]))
+                .collect();
+            let wkeys: Vec<u64> = sim
+                .wall_pairs
+                .p
+                .iter()
+                .zip(&sim.wall_pairs.w)
+                .map(|(&p, &w)| pair_key(ids[p as usize], w as u32))
+                .collect();
+            if keys != s.pair_keys || wkeys != s.wall_keys {
+                return Err(DemError::Checkpoint(
+                    "the rebuilt neighbour list differs from the saved one".into(),
+                ));
+            }
+            sim.pairs.slots = s.pair_slots;
+            sim.wall_pairs.slots = s.wall_slots;
+            sim.ref_positions = s.ref_positions;
+            sim.wall_ref_points = s.wall_ref_points;
+            sim.list_valid = true;
+            sim.forces_valid = s.forces_valid;
+        }
+        Ok(sim)
+    }
+}
