@@ -22,7 +22,10 @@ impl Domain {
     /// Checks hi > lo on every axis.
     pub fn validate(&self) -> Result<(), DemError> {
         for k in 0..3 {
-            if !(self.hi[k] > self.lo[k]) || !self.lo[k].is_finite() || !self.hi[k].is_finite() {
+            if self.hi[k].partial_cmp(&self.lo[k]) != Some(std::cmp::Ordering::Greater)
+                || !self.lo[k].is_finite()
+                || !self.hi[k].is_finite()
+            {
                 return Err(DemError::InvalidSetup(format!(
                     "domain.hi[{k}] = {} must exceed domain.lo[{k}] = {} (both finite)",
                     self.hi[k], self.lo[k]

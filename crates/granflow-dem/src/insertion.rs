@@ -60,7 +60,7 @@ pub fn random_packing(
     let len = sub(hi, lo);
     let mut n = [1usize; 3];
     for k in 0..3 {
-        if !(len[k] > 0.0) {
+        if len[k].is_nan() || len[k] <= 0.0 {
             return Err(DemError::InvalidSetup(format!("insertion region: hi[{k}] must exceed lo[{k}]")));
         }
         n[k] = ((len[k] / cell).floor() as usize).max(1);

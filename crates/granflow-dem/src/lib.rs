@@ -39,6 +39,7 @@ pub mod io;
 pub mod material;
 pub mod neighbor;
 pub mod particles;
+pub mod problems;
 pub mod sim;
 pub mod vec3;
 pub mod wall;

@@ -32,6 +32,9 @@ const IN_CONTACT: u8 = 1;
 /// State bit: the contact slid this step.
 const SLIDING: u8 = 2;
 
+/// Slots keyed by their history key, sorted.
+type KeyedSlots = Vec<(u64, Slot)>;
+
 /// Per-pair slot written by the force pass (one writer per slot).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Slot {
@@ -310,7 +313,7 @@ impl Simulation {
     /// Adds an infinite plane wall; returns its index.
     pub fn add_wall(&mut self, mut wall: PlaneWall) -> Result<usize, DemError> {
         let l = norm2(wall.normal).sqrt();
-        if !(l > 0.0) || !l.is_finite() {
+        if l.is_nan() || l <= 0.0 || !l.is_finite() {
             return Err(DemError::InvalidSetup("wall.normal must be a non-zero finite vector".into()));
         }
         check_range("wall.friction", wall.friction, 0.0, f64::INFINITY, false, true)?;
@@ -396,6 +399,25 @@ impl Simulation {
         self.list_valid = false;
         self.forces_valid = false;
         Ok(k)
+    }
+
+    /// Changes the radius of sphere `index` (mass and inertia follow at its current density),
+    /// e.g. to grow a loose random packing into a dense one as PFC3D's `ini rad mult` does.
+    pub fn set_radius(&mut self, index: usize, radius: f64) -> Result<(), DemError> {
+        check_range("particle.radius", radius, 0.0, f64::INFINITY, true, true)?;
+        let p = &mut self.particles;
+        let old = p.radius[index];
+        let mass = p.mass[index] * (radius / old).powi(3);
+        p.radius[index] = radius;
+        p.mass[index] = mass;
+        p.inv_mass[index] = 1.0 / mass;
+        p.inv_inertia[index] = 1.0 / (0.4 * mass * radius * radius);
+        if self.free[index] {
+            self.eff_inv_mass[index] = 1.0 / mass;
+        }
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(())
     }
 
     /// Current index of the sphere with stable id `id`.
@@ -503,7 +525,7 @@ impl Simulation {
 
     /// Advances one step (see the module documentation for the order of operations).
     pub fn step(&mut self) -> Result<(), DemError> {
-        if !(self.dt > 0.0) {
+        if self.dt.is_nan() || self.dt <= 0.0 {
             return Err(DemError::InvalidSetup("time_step must be set (> 0) before stepping".into()));
         }
         if !self.forces_valid {
@@ -587,11 +609,11 @@ impl Simulation {
         let rmax = self.particles.radius.iter().cloned().fold(0.0, f64::max);
         let cut = 2.0 * rmax + self.cfg.skin;
         let l = self.cfg.domain.lengths();
-        for k in 0..3 {
-            if self.cfg.domain.periodic[k] && l[k] < 2.0 * cut {
+        for (k, &lk) in l.iter().enumerate() {
+            if self.cfg.domain.periodic[k] && lk < 2.0 * cut {
                 return Err(DemError::InvalidSetup(format!(
                     "periodic box length along axis {k} = {} m is shorter than twice the cut-off 2(2 R_max + skin) = {} m",
-                    l[k],
+                    lk,
                     2.0 * cut
                 )));
             }
@@ -683,7 +705,7 @@ impl Simulation {
     }
 
     /// (sorted pair keys with slots, sorted wall keys with slots) of the current lists.
-    fn take_history(&self) -> (Vec<(u64, Slot)>, Vec<(u64, Slot)>) {
+    fn take_history(&self) -> (KeyedSlots, KeyedSlots) {
         let ids = &self.particles.id;
         let mut ph: Vec<(u64, Slot)> = self
             .pairs
@@ -1014,10 +1036,59 @@ pub(crate) fn pair_key(a: u32, b: u32) -> u64 {
     ((a as u64) << 32) | b as u64
 }
 
+/// [`SimConfig`] in a non-self-describing-friendly shape (postcard cannot read internally
+/// tagged enums such as [`ContactModel`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct SavedConfig {
+    domain: Domain,
+    species: Vec<Material>,
+    hertz: Option<(crate::contact::HertzDamping, crate::material::Mixing)>,
+    hooke: Option<crate::contact::HookeParams>,
+    gravity: Vec3,
+    skin: f64,
+    sort_interval: u32,
+}
+
+impl From<&SimConfig> for SavedConfig {
+    fn from(c: &SimConfig) -> Self {
+        let (hertz, hooke) = match c.contact {
+            ContactModel::HertzMindlin { damping, mixing } => (Some((damping, mixing)), None),
+            ContactModel::Hooke(h) => (None, Some(h)),
+        };
+        Self {
+            domain: c.domain,
+            species: c.species.clone(),
+            hertz,
+            hooke,
+            gravity: c.gravity,
+            skin: c.skin,
+            sort_interval: c.sort_interval,
+        }
+    }
+}
+
+impl SavedConfig {
+    fn into_config(self) -> Result<SimConfig, DemError> {
+        let contact = match (self.hertz, self.hooke) {
+            (Some((damping, mixing)), None) => ContactModel::HertzMindlin { damping, mixing },
+            (None, Some(h)) => ContactModel::Hooke(h),
+            _ => return Err(DemError::Checkpoint("contact law missing".into())),
+        };
+        Ok(SimConfig {
+            domain: self.domain,
+            species: self.species,
+            contact,
+            gravity: self.gravity,
+            skin: self.skin,
+            sort_interval: self.sort_interval,
+        })
+    }
+}
+
 /// Everything a checkpoint holds (see [`crate::checkpoint`]).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct SavedState {
-    pub cfg: SimConfig,
+    pub cfg: SavedConfig,
     pub particles: Particles,
     pub walls: Vec<PlaneWall>,
     pub wall_loads: Vec<Load>,
@@ -1043,7 +1114,7 @@ impl Simulation {
     pub(crate) fn save_state(&self) -> SavedState {
         let ids = &self.particles.id;
         SavedState {
-            cfg: self.cfg.clone(),
+            cfg: SavedConfig::from(&self.cfg),
             particles: self.particles.clone(),
             walls: self.walls.clone(),
             wall_loads: self.wall_loads.clone(),
@@ -1079,7 +1150,7 @@ impl Simulation {
     }
 
     pub(crate) fn from_saved(s: SavedState) -> Result<Self, DemError> {
-        let mut sim = Simulation::new(s.cfg)?;
+        let mut sim = Simulation::new(s.cfg.into_config()?)?;
         sim.groups = s.groups;
         sim.group_members = vec![Vec::new(); sim.groups.len()];
         sim.walls = s.walls;

@@ -17,7 +17,10 @@ use std::sync::Mutex;
 /// (≥ 0), the total normal force clamped at zero. Integrated with classical RK4, step 2·10⁻⁵ of
 /// the dimensionless time (the elastic contact lasts ≈ 3.22), crossing interpolated linearly.
 pub fn delivered_restitution(alpha: f64) -> f64 {
-    let h = 2e-5;
+    delivered_restitution_with_step(alpha, 2e-5)
+}
+
+fn delivered_restitution_with_step(alpha: f64, h: f64) -> f64 {
     let acc = |x: f64, v: f64| -> f64 {
         if x <= 0.0 {
             return 0.0;

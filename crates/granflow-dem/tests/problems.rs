@@ -1,0 +1,38 @@
+//! The shared set-ups build what they promise.
+
+use granflow_dem::problems;
+
+/// The plane-shear-like box: 912 spheres, App. A.1 sizes (mean d), dense after growth, and the
+/// bottom layer's recorded load is the reaction of the flowing spheres on it.
+#[test]
+fn shear_cell_box_is_dense_and_records_layer_loads() {
+    let d = 0.04;
+    let mut sim = problems::shear_cell(d, 1.0, 7).unwrap();
+    assert_eq!(sim.particles.len(), 912);
+    let free: Vec<usize> = (0..912).filter(|&k| sim.is_free(k)).collect();
+    assert_eq!(free.len(), 750);
+    let mean_d: f64 = free.iter().map(|&k| 2.0 * sim.particles.radius[k]).sum::<f64>() / 750.0;
+    assert!((mean_d / d - 1.0).abs() < 1e-12, "{mean_d}");
+    let vol: f64 =
+        free.iter().map(|&k| 4.0 / 3.0 * std::f64::consts::PI * sim.particles.radius[k].powi(3)).sum();
+    let phi = vol / (9.0 * d * 9.0 * d * 8.0 * d);
+    println!("solid fraction between the layers: {phi:.3}");
+    assert!(phi > 0.5, "dense box expected, φ = {phi}");
+    sim.run(200).unwrap();
+    let th = sim.thermo();
+    assert!(th.contacts > 750, "contacts {}", th.contacts);
+    // Newton's third law across the system: the loads on both layers balance the net contact
+    // force on all free spheres.
+    let mut f_free = [0.0; 3];
+    for &k in &free {
+        for a in 0..3 {
+            f_free[a] += sim.particles.force[k][a];
+        }
+    }
+    let fb = sim.group_load(1).force;
+    let ft = sim.group_load(2).force;
+    for a in 0..3 {
+        let s = f_free[a] + fb[a] + ft[a];
+        assert!(s.abs() < 1e-9 * (1.0 + fb[a].abs() + ft[a].abs()), "axis {a}: {s}");
+    }
+}

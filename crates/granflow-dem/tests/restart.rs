@@ -1,0 +1,108 @@
+//! Restart and determinism: a checkpointed and restored run continues bit for bit like the
+//! uninterrupted one (contact history, neighbour list, sort order, prescribed groups, moving
+//! walls, random stream included); the same set-up gives the same numbers for 1 and 2 threads.
+
+use granflow_dem::insertion::{SizeClass, random_packing};
+use granflow_dem::{Domain, Material, Motion, ParticleSpec, PlaneWall, SimConfig, Simulation, checkpoint};
+use rand::RngExt;
+
+fn build(seed: u64) -> Simulation {
+    let (lx, ly, lz) = (0.25, 0.25, 0.3);
+    let domain = Domain { lo: [0.0; 3], hi: [lx, ly, lz], periodic: [true, true, false] };
+    let classes = [SizeClass { diameter: 0.02, count: 120 }, SizeClass { diameter: 0.03, count: 60 }];
+    let placed =
+        random_packing(&domain, [0.0, 0.0, 0.026], [lx, ly, 0.13], &classes, 0.0, seed, 100_000).unwrap();
+    // A soft material keeps the contact time long enough for many collisions in a short test.
+    let mut material = Material::thesis_table_3_1();
+    material.youngs_modulus = 5e6;
+    let mut cfg = SimConfig::new(domain, material, 0.025);
+    cfg.gravity = [0.5, 0.0, -9.81];
+    cfg.sort_interval = 2;
+    let mut sim = Simulation::new(cfg).unwrap();
+    // A rough base layer moving in x (prescribed group) and a lid wall moving down.
+    let base = sim.add_group("base", Motion::Prescribed, [lx / 2.0, ly / 2.0, 0.01]);
+    for i in 0..10 {
+        for j in 0..10 {
+            let mut s =
+                ParticleSpec::new([(i as f64 + 0.5) * 0.025, (j as f64 + 0.5) * 0.025, 0.0125], 0.0125);
+            s.group = base;
+            sim.add_particle(s).unwrap();
+        }
+    }
+    sim.set_group_velocity(base, [0.3, 0.0, 0.0], [0.0; 3]).unwrap();
+    let lid = sim.add_wall(PlaneWall::new([0.0, 0.0, 0.29], [0.0, 0.0, -1.0], 0.3)).unwrap();
+    sim.set_wall_velocity(lid, [0.0, 0.0, -0.05]);
+    let mut rng = <rand_xoshiro::Xoshiro256PlusPlus as rand::SeedableRng>::seed_from_u64(seed);
+    for p in placed {
+        let mut s = ParticleSpec::new(p.position, p.radius);
+        s.velocity = [0, 1, 2].map(|_| 4.0 * (rng.random::<f64>() - 0.5));
+        sim.add_particle(s).unwrap();
+    }
+    sim.set_time_step_from_safety_factor(0.25).unwrap();
+    sim
+}
+
+fn fingerprint(sim: &Simulation) -> Vec<u64> {
+    let p = &sim.particles;
+    let mut v: Vec<u64> = Vec::new();
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by_key(|&k| p.id[k]);
+    for k in order {
+        for c in [p.position[k], p.velocity[k], p.spin[k], p.force[k], p.torque[k]] {
+            v.extend(c.iter().map(|x| x.to_bits()));
+        }
+    }
+    for g in sim.groups() {
+        v.extend(g.force.iter().chain(&g.torque).map(|x| x.to_bits()));
+    }
+    v.extend(sim.wall_load(0).force.iter().map(|x| x.to_bits()));
+    v.push(sim.time().to_bits());
+    v
+}
+
+#[test]
+fn restored_run_continues_bit_identically() {
+    let mut a = build(9);
+    a.run(1500).unwrap();
+    let bytes = checkpoint::to_bytes(&a, b"controller-state").unwrap();
+    let mut contacts = 0;
+    for _ in 0..1500 {
+        a.step().unwrap();
+        contacts += a.thermo().contacts + a.thermo().wall_contacts;
+    }
+    let (mut b, user) = checkpoint::from_bytes(&bytes).unwrap();
+    assert_eq!(user, b"controller-state");
+    // Random stream continues too.
+    let ra: f64 = a.rng.clone().random();
+    b.run(1500).unwrap();
+    let rb: f64 = b.rng.clone().random();
+    assert_eq!(ra.to_bits(), rb.to_bits());
+    assert!(a.rebuild_count() > 10, "the window must include neighbour rebuilds and re-sorts");
+    assert!(contacts > 1000, "the window must include many contacts ({contacts})");
+    assert_eq!(fingerprint(&a), fingerprint(&b));
+    assert_eq!(a.step_count(), b.step_count());
+}
+
+#[test]
+fn truncated_checkpoint_is_an_error() {
+    let a = build(3);
+    let bytes = checkpoint::to_bytes(&a, &[]).unwrap();
+    let err = checkpoint::from_bytes(&bytes[..bytes.len() - 3]).expect_err("must fail");
+    assert!(err.to_string().contains("truncated"), "{err}");
+}
+
+#[test]
+fn same_seed_same_numbers_for_one_and_two_threads() {
+    let run = |threads: usize, seed: u64| -> Vec<u64> {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut s = build(seed);
+            s.run(800).unwrap();
+            fingerprint(&s)
+        })
+    };
+    let one = run(1, 4);
+    assert_eq!(one, run(1, 4), "same seed, same thread count");
+    assert_eq!(one, run(2, 4), "thread count must not change the results");
+    assert_ne!(one, run(1, 5), "a different seed gives a different packing");
+}
