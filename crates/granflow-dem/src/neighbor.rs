@@ -5,8 +5,9 @@
 //!   small sphere: the candidates are those within one cell of it.
 //! * Along a periodic axis the grid spans the box; along an open axis it spans the particles'
 //!   current extent (rebuilt each time).
-//! * Each pair is stored once, oriented so that `a` has the lower stable id (the history
-//!   convention), with the periodic image of `b` as a shift index into 27 shift vectors.
+//! * Each pair is stored once as (a, b) = (the sphere being scanned, its partner), so each
+//!   sphere's pairs are contiguous, with the periodic image of `b` as a shift index into 27
+//!   shift vectors. (The history is keyed by the unordered pair of ids; see `sim`.)
 //! * Pairs are produced in particle order, block by block in parallel and concatenated in block
 //!   order, so the list (and everything summed over it) is identical for any thread count.
 //! * The CSR lists, for each particle, the indices of its pairs in pair order (bit 31 set when
@@ -15,7 +16,7 @@
 use rayon::prelude::*;
 
 use crate::domain::Domain;
-use crate::vec3::{Vec3, norm2, sub};
+use crate::vec3::{Vec3, norm2};
 
 /// The 27 periodic shift vectors; index = (sx+1) + 3(sy+1) + 9(sz+1) for images s ∈ {−1, 0, 1}.
 pub(crate) fn shift_table(domain: &Domain) -> [Vec3; 27] {
@@ -26,12 +27,6 @@ pub(crate) fn shift_table(domain: &Domain) -> [Vec3; 27] {
         *v = [s[0] * l[0], s[1] * l[1], s[2] * l[2]];
     }
     t
-}
-
-/// Index of the shift with every image negated.
-#[inline]
-pub(crate) fn negate_shift(k: u8) -> u8 {
-    26 - k
 }
 
 /// A uniform cell grid over the particles.
@@ -100,6 +95,21 @@ impl CellGrid {
         c[0] + self.n[0] * (c[1] + self.n[1] * c[2])
     }
 
+    /// Morton (Z-order) key of a position's cell: interleaved bits of the cell coordinates, so
+    /// that sorting by it keeps spheres that are close in space close in memory along all axes.
+    pub(crate) fn morton_key(&self, x: &Vec3) -> u64 {
+        fn spread(v: u64) -> u64 {
+            let mut x = v & 0x1f_ffff;
+            x = (x | (x << 32)) & 0x1f00000000ffff;
+            x = (x | (x << 16)) & 0x1f0000ff0000ff;
+            x = (x | (x << 8)) & 0x100f00f00f00f00f;
+            x = (x | (x << 4)) & 0x10c30c30c30c30c3;
+            (x | (x << 2)) & 0x1249249249249249
+        }
+        let c = self.coords(x);
+        spread(c[0] as u64) | (spread(c[1] as u64) << 1) | (spread(c[2] as u64) << 2)
+    }
+
     pub(crate) fn num_cells(&self) -> usize {
         self.n[0] * self.n[1] * self.n[2]
     }
@@ -134,14 +144,33 @@ pub(crate) struct RawPair {
     pub shift: u8,
 }
 
+/// The 13 "forward" offsets of the half stencil plus the cell itself (first).
+const HALF_STENCIL: [[i64; 3]; 14] = [
+    [0, 0, 0],
+    [1, 0, 0],
+    [-1, 1, 0],
+    [0, 1, 0],
+    [1, 1, 0],
+    [-1, -1, 1],
+    [0, -1, 1],
+    [1, -1, 1],
+    [-1, 0, 1],
+    [0, 0, 1],
+    [1, 0, 1],
+    [-1, 1, 1],
+    [0, 1, 1],
+    [1, 1, 1],
+];
+
 /// Finds all pairs with |x_b + shift − x_a| < R_a + R_b + skin, skipping pairs of two
-/// non-free spheres. Deterministic order (independent of the thread count).
+/// non-free spheres. Cells are visited in order, each against itself and its 13 forward
+/// neighbours (every unordered cell pair once); cell blocks run in parallel and are
+/// concatenated in order, so the list is independent of the thread count.
 pub(crate) fn find_pairs(
     domain: &Domain,
     positions: &[Vec3],
     radius: &[f64],
     free: &[bool],
-    ids: &[u32],
     skin: f64,
 ) -> Vec<RawPair> {
     let n = positions.len();
@@ -153,7 +182,9 @@ pub(crate) fn find_pairs(
     let (start, members, cell_of) = bin(&grid, positions);
     let shifts = shift_table(domain);
     let gn = grid.n;
-    const BLOCK: usize = 512;
+    const BLOCK: usize = 1024;
+    // Particle-major: each sphere's pairs are contiguous (its own data stays in cache), and
+    // with the columns sorted along a Morton curve its partners are mostly nearby in memory.
     let blocks: Vec<Vec<RawPair>> = (0..n.div_ceil(BLOCK))
         .into_par_iter()
         .map(|blk| {
@@ -163,59 +194,44 @@ pub(crate) fn find_pairs(
                 let cc = [c % gn[0], (c / gn[0]) % gn[1], c / (gn[0] * gn[1])];
                 let xi = positions[i];
                 let ri = radius[i];
-                for oz in -1i64..=1 {
-                    for oy in -1i64..=1 {
-                        for ox in -1i64..=1 {
-                            let o = [ox, oy, oz];
-                            let mut nc = [0usize; 3];
-                            let mut img = [0i64; 3];
-                            let mut skip = false;
-                            for k in 0..3 {
-                                let m = cc[k] as i64 + o[k];
-                                let nk = gn[k] as i64;
-                                if m < 0 || m >= nk {
-                                    if !grid.periodic[k] {
-                                        skip = true;
-                                        break;
-                                    }
-                                    img[k] = if m < 0 { -1 } else { 1 };
-                                    nc[k] = m.rem_euclid(nk) as usize;
-                                } else {
-                                    nc[k] = m as usize;
-                                }
+                for o in HALF_STENCIL {
+                    let mut ncell = [0usize; 3];
+                    let mut img = [0i64; 3];
+                    let mut skip = false;
+                    for k in 0..3 {
+                        let m = cc[k] as i64 + o[k];
+                        let nk = gn[k] as i64;
+                        if m < 0 || m >= nk {
+                            if !grid.periodic[k] {
+                                skip = true;
+                                break;
                             }
-                            if skip {
-                                continue;
-                            }
-                            // Small periodic grids (1 or 2 cells) reach the same cell through two
-                            // offsets; only distinct (cell, image) combinations are visited because
-                            // the image differs between them.
-                            let sidx = ((img[0] + 1) + 3 * (img[1] + 1) + 9 * (img[2] + 1)) as u8;
-                            let sh = shifts[sidx as usize];
-                            let cell = nc[0] + gn[0] * (nc[1] + gn[1] * nc[2]);
-                            for &j in &members[start[cell] as usize..start[cell + 1] as usize] {
-                                let j = j as usize;
-                                if j <= i || (!free[i] && !free[j]) {
-                                    continue;
-                                }
-                                let xj = [
-                                    positions[j][0] + sh[0],
-                                    positions[j][1] + sh[1],
-                                    positions[j][2] + sh[2],
-                                ];
-                                let cut = ri + radius[j] + skin;
-                                if norm2(sub(xj, xi)) < cut * cut {
-                                    if ids[i] < ids[j] {
-                                        out.push(RawPair { a: i as u32, b: j as u32, shift: sidx });
-                                    } else {
-                                        out.push(RawPair {
-                                            a: j as u32,
-                                            b: i as u32,
-                                            shift: negate_shift(sidx),
-                                        });
-                                    }
-                                }
-                            }
+                            img[k] = if m < 0 { -1 } else { 1 };
+                            ncell[k] = m.rem_euclid(nk) as usize;
+                        } else {
+                            ncell[k] = m as usize;
+                        }
+                    }
+                    if skip {
+                        continue;
+                    }
+                    let sidx = ((img[0] + 1) + 3 * (img[1] + 1) + 9 * (img[2] + 1)) as u8;
+                    let sh = shifts[sidx as usize];
+                    let other = ncell[0] + gn[0] * (ncell[1] + gn[1] * ncell[2]);
+                    // Same cell without image: unordered pairs once (j > i; members are in
+                    // index order). Same cell through an image (one cell along a periodic
+                    // axis): every j ≠ i.
+                    let same = other == c;
+                    for &j in &members[start[other] as usize..start[other + 1] as usize] {
+                        let j = j as usize;
+                        if (same && (j == i || (sidx == 13 && j < i))) || (!free[i] && !free[j]) {
+                            continue;
+                        }
+                        let xj = positions[j];
+                        let d = [xj[0] + sh[0] - xi[0], xj[1] + sh[1] - xi[1], xj[2] + sh[2] - xi[2]];
+                        let cut = ri + radius[j] + skin;
+                        if norm2(d) < cut * cut {
+                            out.push(RawPair { a: i as u32, b: j as u32, shift: sidx });
                         }
                     }
                 }
@@ -255,6 +271,7 @@ pub(crate) fn build_csr(n: usize, pairs_a: &[u32], pairs_b: &[u32]) -> (Vec<u32>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vec3::sub;
 
     fn brute(domain: &Domain, x: &[Vec3], r: &[f64], skin: f64) -> Vec<(u32, u32)> {
         let mut v = Vec::new();
@@ -271,6 +288,25 @@ mod tests {
     }
 
     #[test]
+    fn tiny_periodic_grids_find_every_image_once() {
+        // Two cells along x and one along y (coarse cells): the stencil reaches the same cell
+        // through images; the result must still equal the brute force.
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let domain = Domain { lo: [0.0; 3], hi: [2.0, 1.0, 3.0], periodic: [true, true, true] };
+        let n = 60;
+        let x: Vec<Vec3> = (0..n)
+            .map(|_| [rng.random::<f64>() * 2.0, rng.random::<f64>(), rng.random::<f64>() * 3.0])
+            .collect();
+        let r = vec![0.2; n];
+        let free = vec![true; n];
+        let mut got: Vec<(u32, u32)> =
+            find_pairs(&domain, &x, &r, &free, 0.05).iter().map(|p| (p.a.min(p.b), p.a.max(p.b))).collect();
+        got.sort();
+        assert_eq!(got, brute(&domain, &x, &r, 0.05));
+    }
+
+    #[test]
     fn cell_search_equals_brute_force_polydisperse_periodic() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
@@ -281,11 +317,8 @@ mod tests {
             .collect();
         let r: Vec<f64> = (0..n).map(|_| 0.1 + 0.2 * rng.random::<f64>()).collect();
         let free = vec![true; n];
-        let ids: Vec<u32> = (0..n as u32).rev().collect();
-        let mut got: Vec<(u32, u32)> = find_pairs(&domain, &x, &r, &free, &ids, 0.05)
-            .iter()
-            .map(|p| (p.a.min(p.b), p.a.max(p.b)))
-            .collect();
+        let mut got: Vec<(u32, u32)> =
+            find_pairs(&domain, &x, &r, &free, 0.05).iter().map(|p| (p.a.min(p.b), p.a.max(p.b))).collect();
         got.sort();
         let want = brute(&domain, &x, &r, 0.05);
         assert_eq!(got, want);

@@ -32,6 +32,16 @@ const IN_CONTACT: u8 = 1;
 /// State bit: the contact slid this step.
 const SLIDING: u8 = 2;
 
+/// (x, y, z, R) of one sphere, aligned so that it never straddles two cache lines.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
+struct Geo([f64; 4]);
+
+/// Eight numbers in exactly one 64-byte cache line.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Line([f64; 8]);
+
 /// Slots keyed by their history key, sorted.
 type KeyedSlots = Vec<(u64, Slot)>;
 
@@ -50,14 +60,51 @@ pub(crate) struct Slot {
     pub state: u8,
 }
 
+/// The Verlet pair list with its per-pair outputs, as parallel columns so that the force pass
+/// touches only what it needs: pairs out of contact read the geometry and their state byte
+/// only; the gather reads `out` (force on `a` and n × Ft) of pairs in contact.
 #[derive(Clone, Debug, Default)]
 struct PairList {
     a: Vec<u32>,
     b: Vec<u32>,
     shift: Vec<u8>,
-    slots: Vec<Slot>,
+    state: Vec<u8>,
+    hist: Vec<Vec3>,
+    out: Vec<[f64; 6]>,
+    normal_force: Vec<f64>,
     csr_start: Vec<u32>,
     csr: Vec<u32>,
+}
+
+impl PairList {
+    fn len(&self) -> usize {
+        self.a.len()
+    }
+
+    fn slot(&self, k: usize) -> Slot {
+        let o = self.out[k];
+        Slot {
+            hist: self.hist[k],
+            force: [o[0], o[1], o[2]],
+            cross: [o[3], o[4], o[5]],
+            normal_force: self.normal_force[k],
+            state: self.state[k],
+        }
+    }
+
+    fn set_slot(&mut self, k: usize, s: &Slot) {
+        self.hist[k] = s.hist;
+        self.out[k] = [s.force[0], s.force[1], s.force[2], s.cross[0], s.cross[1], s.cross[2]];
+        self.normal_force[k] = s.normal_force;
+        self.state[k] = s.state;
+    }
+
+    fn reset_outputs(&mut self, n: usize) {
+        self.state = vec![0; n];
+        self.hist = vec![[0.0; 3]; n];
+        self.out = vec![[0.0; 6]; n];
+        self.normal_force = vec![0.0; n];
+    }
 }
 
 #[derive(Clone, Debug, Default)]
@@ -99,7 +146,7 @@ impl SimConfig {
     }
 }
 
-/// One contact between two spheres, as seen from `a` (the lower id). For stress tensors
+/// One contact between two spheres, as seen from sphere `a`. For stress tensors
 /// (Σ f ⊗ l / V), coordination numbers and sliding fractions.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactView {
@@ -107,7 +154,7 @@ pub struct ContactView {
     pub index_a: usize,
     /// Current index of `b`.
     pub index_b: usize,
-    /// Stable id of `a` (lower).
+    /// Stable id of `a`.
     pub id_a: u32,
     /// Stable id of `b`.
     pub id_b: u32,
@@ -192,6 +239,12 @@ pub struct Simulation {
     list_valid: bool,
     forces_valid: bool,
     id_index: Vec<u32>,
+    /// Hot copies for the force pass, written where the columns change (drift, prescribed
+    /// motion, rebuild): (x, y, z, R) and (vx, vy, vz, ωx, ωy, ωz, 1/m_eff, species).
+    geo: Vec<Geo>,
+    kin: Vec<Line>,
+    /// Reused accumulator of the one-thread force scatter (force, n × Ft).
+    scratch: Vec<Line>,
     /// Random stream owned by the simulation (for controllers and insertions during a run);
     /// saved in checkpoints.
     pub rng: Xoshiro256PlusPlus,
@@ -250,6 +303,9 @@ impl Simulation {
             list_valid: false,
             forces_valid: false,
             id_index: Vec::new(),
+            geo: Vec::new(),
+            kin: Vec::new(),
+            scratch: Vec::new(),
             rng: Xoshiro256PlusPlus::seed_from_u64(0),
         })
     }
@@ -395,7 +451,10 @@ impl Simulation {
         p.force.push([0.0; 3]);
         p.torque.push([0.0; 3]);
         self.id_index[id as usize] = k as u32;
-        self.refresh_group_tables();
+        let free = self.groups[s.group as usize].motion == Motion::Free;
+        self.free.push(free);
+        self.eff_inv_mass.push(if free { 1.0 / mass } else { 0.0 });
+        self.group_members[s.group as usize].push(k as u32);
         self.list_valid = false;
         self.forces_valid = false;
         Ok(k)
@@ -534,9 +593,12 @@ impl Simulation {
         let dt = self.dt;
         let h = 0.5 * dt;
         let g = self.cfg.gravity;
-        {
+        // Half kick + drift, fused with the largest displacement since the last list build.
+        let disp2 = {
             let p = &mut self.particles;
             let free = &self.free;
+            let refs = &self.ref_positions;
+            let valid = self.list_valid && refs.len() == p.len();
             p.velocity
                 .par_iter_mut()
                 .zip(p.position.par_iter_mut())
@@ -545,7 +607,10 @@ impl Simulation {
                 .zip(p.torque.par_iter())
                 .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
                 .zip(free.par_iter())
-                .for_each(|((((((v, x), w), f), t), (im, ii)), fr)| {
+                .zip(self.geo.par_iter_mut().zip(self.kin.par_iter_mut()))
+                .enumerate()
+                .with_min_len(1024)
+                .map(|(k, (((((((v, x), w), f), t), (im, ii)), fr), (ge, ki)))| {
                     if *fr {
                         *v = [
                             v[0] + h * (f[0] * im + g[0]),
@@ -554,15 +619,25 @@ impl Simulation {
                         ];
                         *w = axpy(*w, h * ii, *t);
                         *x = axpy(*x, dt, *v);
+                        ge.0[0] = x[0];
+                        ge.0[1] = x[1];
+                        ge.0[2] = x[2];
+                        ki.0[..3].copy_from_slice(v);
+                        ki.0[3..6].copy_from_slice(w);
+                        if valid { norm2(sub(*x, refs[k])) } else { f64::INFINITY }
+                    } else {
+                        0.0
                     }
-                });
-        }
+                })
+                .reduce(|| 0.0, f64::max)
+        };
         self.move_prescribed(dt);
         for w in &mut self.walls {
             w.point = axpy(w.point, dt, w.velocity);
         }
-        if self.needs_rebuild() {
+        if self.needs_rebuild(disp2) {
             self.rebuild(true);
+            self.pack_all();
         }
         self.force_pass(dt);
         self.record_loads();
@@ -597,8 +672,11 @@ impl Simulation {
     pub fn setup(&mut self) -> Result<(), DemError> {
         self.check_box()?;
         if !self.list_valid {
-            self.rebuild(false);
+            // A restored checkpoint arrives with a valid list, so sorting here never reorders
+            // a restored run.
+            self.rebuild(true);
         }
+        self.pack_all();
         self.force_pass(0.0);
         self.record_loads();
         self.forces_valid = true;
@@ -645,11 +723,33 @@ impl Simulation {
                     p.velocity[k] = v;
                 }
                 p.spin[k] = om;
+                let x = p.position[k];
+                let u = p.velocity[k];
+                self.geo[k] = Geo([x[0], x[1], x[2], p.radius[k]]);
+                self.kin[k] = Line([u[0], u[1], u[2], om[0], om[1], om[2], 0.0, p.species[k] as f64]);
             }
         }
     }
 
-    fn needs_rebuild(&self) -> bool {
+    /// Refreshes the hot copies of every sphere.
+    fn pack_all(&mut self) {
+        let p = &self.particles;
+        self.geo = (0..p.len())
+            .map(|k| {
+                let x = p.position[k];
+                Geo([x[0], x[1], x[2], p.radius[k]])
+            })
+            .collect();
+        self.kin = (0..p.len())
+            .map(|k| {
+                let (v, w) = (p.velocity[k], p.spin[k]);
+                Line([v[0], v[1], v[2], w[0], w[1], w[2], self.eff_inv_mass[k], p.species[k] as f64])
+            })
+            .collect();
+    }
+
+    /// `free_disp2`: the largest squared displacement of a free sphere since the last build.
+    fn needs_rebuild(&self, free_disp2: f64) -> bool {
         if !self.list_valid {
             return true;
         }
@@ -664,14 +764,23 @@ impl Simulation {
             return true;
         }
         let lim = (half - wmax) * (half - wmax);
-        let dmax = self
-            .particles
-            .position
-            .par_iter()
-            .zip(self.ref_positions.par_iter())
-            .map(|(x, r)| norm2(sub(*x, *r)))
-            .reduce(|| 0.0, f64::max);
-        dmax > lim
+        if free_disp2 > lim {
+            return true;
+        }
+        // Prescribed spheres (few): checked directly.
+        let p = &self.particles;
+        for (gi, g) in self.groups.iter().enumerate() {
+            if g.motion == Motion::Prescribed && (norm2(g.velocity) > 0.0 || norm2(g.angular_velocity) > 0.0)
+            {
+                for &k in &self.group_members[gi] {
+                    let k = k as usize;
+                    if norm2(sub(p.position[k], self.ref_positions[k])) > lim {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
     }
 
     /// Wraps, optionally re-sorts, and rebuilds the pair and wall lists, carrying the history.
@@ -680,7 +789,8 @@ impl Simulation {
         self.particles.position.par_iter_mut().for_each(|x| *x = domain.wrap(*x));
         if allow_sort && self.cfg.sort_interval > 0 {
             self.rebuilds_since_sort += 1;
-            if self.rebuilds_since_sort >= self.cfg.sort_interval {
+            // Sort at the very first build too: input files often list spheres in no spatial order.
+            if self.rebuilds_since_sort >= self.cfg.sort_interval || self.rebuilds == 0 {
                 self.rebuilds_since_sort = 0;
                 self.spatial_sort();
             }
@@ -699,22 +809,24 @@ impl Simulation {
         let rmax = self.particles.radius.iter().cloned().fold(0.0, f64::max);
         let grid =
             neighbor::CellGrid::new(&self.cfg.domain, &self.particles.position, 2.0 * rmax + self.cfg.skin);
-        let (_, members, _) = neighbor::bin(&grid, &self.particles.position);
-        self.particles.permute(&members);
+        let keys: Vec<u64> = self.particles.position.iter().map(|x| grid.morton_key(x)).collect();
+        let mut order: Vec<u32> = (0..keys.len() as u32).collect();
+        order.sort_by_key(|&k| keys[k as usize]); // stable: ties keep index order
+        self.particles.permute(&order);
         self.refresh_group_tables();
     }
 
     /// (sorted pair keys with slots, sorted wall keys with slots) of the current lists.
     fn take_history(&self) -> (KeyedSlots, KeyedSlots) {
         let ids = &self.particles.id;
-        let mut ph: Vec<(u64, Slot)> = self
-            .pairs
-            .a
-            .iter()
-            .zip(&self.pairs.b)
-            .zip(&self.pairs.slots)
-            .filter(|(_, s)| s.state & IN_CONTACT != 0 || s.hist != [0.0; 3])
-            .map(|((&a, &b), s)| (pair_key(ids[a as usize], ids[b as usize]), *s))
+        let pl = &self.pairs;
+        let mut ph: Vec<(u64, Slot)> = (0..pl.len())
+            .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.hist[k] != [0.0; 3])
+            .map(|k| {
+                let (ia, ib) = (ids[pl.a[k] as usize], ids[pl.b[k] as usize]);
+                let s = pl.slot(k);
+                (unordered_key(ia, ib), if ia < ib { s } else { s.flipped() })
+            })
             .collect();
         ph.sort_unstable_by_key(|e| e.0);
         let mut wh: Vec<(u64, Slot)> = self
@@ -734,12 +846,19 @@ impl Simulation {
         let ids = &self.particles.id;
         if !ph.is_empty() {
             let (a, b) = (&self.pairs.a, &self.pairs.b);
-            self.pairs.slots.par_iter_mut().enumerate().for_each(|(k, s)| {
-                let key = pair_key(ids[a[k] as usize], ids[b[k] as usize]);
-                if let Ok(pos) = ph.binary_search_by_key(&key, |e| e.0) {
-                    *s = ph[pos].1;
-                }
-            });
+            let found: Vec<(usize, usize)> = (0..a.len())
+                .into_par_iter()
+                .filter_map(|k| {
+                    let key = unordered_key(ids[a[k] as usize], ids[b[k] as usize]);
+                    ph.binary_search_by_key(&key, |e| e.0).ok().map(|pos| (k, pos))
+                })
+                .collect();
+            for (k, pos) in found {
+                let s = ph[pos].1;
+                let pl = &mut self.pairs;
+                let s = if ids[pl.a[k] as usize] < ids[pl.b[k] as usize] { s } else { s.flipped() };
+                pl.set_slot(k, &s);
+            }
         }
         for k in 0..self.wall_pairs.p.len() {
             let key = pair_key(ids[self.wall_pairs.p[k] as usize], self.wall_pairs.w[k] as u32);
@@ -752,12 +871,12 @@ impl Simulation {
     fn build_lists(&mut self, positions: &[Vec3]) {
         let p = &self.particles;
         let raw: Vec<RawPair> =
-            neighbor::find_pairs(&self.cfg.domain, positions, &p.radius, &self.free, &p.id, self.cfg.skin);
+            neighbor::find_pairs(&self.cfg.domain, positions, &p.radius, &self.free, self.cfg.skin);
         let pl = &mut self.pairs;
         pl.a = raw.iter().map(|r| r.a).collect();
         pl.b = raw.iter().map(|r| r.b).collect();
         pl.shift = raw.iter().map(|r| r.shift).collect();
-        pl.slots = vec![Slot::default(); raw.len()];
+        pl.reset_outputs(raw.len());
         let (s, e) = neighbor::build_csr(p.len(), &pl.a, &pl.b);
         pl.csr_start = s;
         pl.csr = e;
@@ -797,68 +916,96 @@ impl Simulation {
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
-        let eim = &self.eff_inv_mass;
         let pl = &mut self.pairs;
         let (pa, pb, psh) = (&pl.a, &pl.b, &pl.shift);
-        pl.slots.par_iter_mut().with_min_len(1024).enumerate().for_each(|(k, slot)| {
-            let a = pa[k] as usize;
-            let b = pb[k] as usize;
-            let sh = shifts[psh[k] as usize];
-            let xa = p.position[a];
-            let xb = p.position[b];
+        // One pair: writes its own columns only; returns whether it is in contact.
+        let ctx = PassCtx { geo: &self.geo, kin: &self.kin, table, ns, dt };
+        let eval = |k: usize, state: &mut u8, hist: &mut Vec3, out: &mut [f64; 6], fnorm: &mut f64| -> bool {
+            let (a, b) = (pa[k] as usize, pb[k] as usize);
+            let xa = &ctx.geo[a].0;
+            let xb = &ctx.geo[b].0;
+            let sh = &shifts[psh[k] as usize];
             let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
-            let ra = p.radius[a];
-            let rb = p.radius[b];
-            let rsum = ra + rb;
-            let r2 = norm2(d);
+            let rsum = xa[3] + xb[3];
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
             if r2 >= rsum * rsum {
-                *slot = Slot::default();
-                return;
-            }
-            let r = r2.sqrt();
-            let n = scale(d, 1.0 / r);
-            let wa = p.spin[a];
-            let wb = p.spin[b];
-            let wsum = [ra * wa[0] + rb * wb[0], ra * wa[1] + rb * wb[1], ra * wa[2] + rb * wb[2]];
-            let vrel = add(sub(p.velocity[a], p.velocity[b]), cross(wsum, n));
-            let inp = PairInput {
-                normal: n,
-                overlap: rsum - r,
-                relative_velocity: vrel,
-                effective_radius: ra * rb / rsum,
-                effective_mass: 1.0 / (eim[a] + eim[b]),
-            };
-            let c = &table[p.species[a] as usize * ns + p.species[b] as usize];
-            let out = c.evaluate(&inp, &mut slot.hist, dt);
-            slot.force = out.force;
-            slot.cross = cross(n, out.tangential);
-            slot.normal_force = out.normal_force;
-            slot.state = IN_CONTACT | if out.sliding { SLIDING } else { 0 };
-        });
-        // Gather over the fixed-order CSR.
-        let slots = &pl.slots;
-        let (cs, ce) = (&pl.csr_start, &pl.csr);
-        let radius = &p.radius;
-        force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(512).for_each(
-            |(i, (f, t))| {
-                let mut fs = [0.0; 3];
-                let mut ts = [0.0; 3];
-                for &e in &ce[cs[i] as usize..cs[i + 1] as usize] {
-                    let s = &slots[(e & 0x7fff_ffff) as usize];
-                    if s.state == 0 {
-                        continue;
-                    }
-                    if e & (1 << 31) == 0 {
-                        fs = add(fs, s.force);
-                    } else {
-                        fs = sub(fs, s.force);
-                    }
-                    ts = add(ts, s.cross);
+                if *state != 0 {
+                    *state = 0;
+                    *hist = [0.0; 3];
+                    *out = [0.0; 6];
+                    *fnorm = 0.0;
                 }
-                *f = fs;
-                *t = scale(ts, radius[i]);
-            },
-        );
+                return false;
+            }
+            ctx.contact(a, b, d, r2, state, hist, out, fnorm);
+            true
+        };
+        let radius = &p.radius;
+        if rayon::current_num_threads() == 1 {
+            // One thread: evaluate and scatter in pair order. Each particle receives its
+            // contributions in increasing pair index, exactly the order of the CSR gather below,
+            // so both paths give bit-identical sums.
+            // Force and n × Ft sums side by side: one cache line per particle.
+            let acc = &mut self.scratch;
+            acc.clear();
+            acc.resize(force.len(), Line::default());
+            for k in 0..pa.len() {
+                if eval(k, &mut pl.state[k], &mut pl.hist[k], &mut pl.out[k], &mut pl.normal_force[k]) {
+                    let o = &pl.out[k];
+                    let (a, b) = (pa[k] as usize, pb[k] as usize);
+                    let fa = &mut acc[a].0;
+                    for c in 0..3 {
+                        fa[c] += o[c];
+                        fa[c + 3] += o[c + 3];
+                    }
+                    let fb = &mut acc[b].0;
+                    for c in 0..3 {
+                        fb[c] -= o[c];
+                        fb[c + 3] += o[c + 3];
+                    }
+                }
+            }
+            for (((f, t), Line(a)), &r) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()).zip(radius)
+            {
+                *f = [a[0], a[1], a[2]];
+                *t = scale([a[3], a[4], a[5]], r);
+            }
+        } else {
+            pl.state
+                .par_iter_mut()
+                .zip(pl.hist.par_iter_mut())
+                .zip(pl.out.par_iter_mut())
+                .zip(pl.normal_force.par_iter_mut())
+                .with_min_len(2048)
+                .enumerate()
+                .for_each(|(k, (((st, h), o), f))| {
+                    eval(k, st, h, o, f);
+                });
+            // Gather over the fixed-order CSR.
+            let (states, outs) = (&pl.state, &pl.out);
+            let (cs, ce) = (&pl.csr_start, &pl.csr);
+            force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(1024).for_each(
+                |(i, (f, t))| {
+                    let mut fs = [0.0; 3];
+                    let mut ts = [0.0; 3];
+                    for &e in &ce[cs[i] as usize..cs[i + 1] as usize] {
+                        let k = (e & 0x7fff_ffff) as usize;
+                        if states[k] == 0 {
+                            continue;
+                        }
+                        let o = &outs[k];
+                        if e & (1 << 31) == 0 {
+                            fs = [fs[0] + o[0], fs[1] + o[1], fs[2] + o[2]];
+                        } else {
+                            fs = [fs[0] - o[0], fs[1] - o[1], fs[2] - o[2]];
+                        }
+                        ts = [ts[0] + o[3], ts[1] + o[4], ts[2] + o[5]];
+                    }
+                    *f = fs;
+                    *t = scale(ts, radius[i]);
+                },
+            );
+        }
         // Wall contacts, in fixed order.
         let wl = &mut self.wall_pairs;
         for load in &mut self.wall_loads {
@@ -928,11 +1075,11 @@ impl Simulation {
         let shifts = neighbor::shift_table(&self.cfg.domain);
         let p = &self.particles;
         let pl = &self.pairs;
-        (0..pl.slots.len()).filter(move |&k| pl.slots[k].state & IN_CONTACT != 0).map(move |k| {
+        (0..pl.len()).filter(move |&k| pl.state[k] & IN_CONTACT != 0).map(move |k| {
             let a = pl.a[k] as usize;
             let b = pl.b[k] as usize;
             let branch = add(sub(p.position[b], p.position[a]), shifts[pl.shift[k] as usize]);
-            let s = &pl.slots[k];
+            let s = pl.slot(k);
             ContactView {
                 index_a: a,
                 index_b: b,
@@ -1027,6 +1174,75 @@ impl Simulation {
     /// True when sphere `index` is integrated (its group is free).
     pub fn is_free(&self, index: usize) -> bool {
         self.free[index]
+    }
+}
+
+/// What the pair kernel reads in the force pass.
+struct PassCtx<'a, K> {
+    geo: &'a [Geo],
+    kin: &'a [Line],
+    table: &'a [K],
+    ns: usize,
+    dt: f64,
+}
+
+impl<K: ContactKernel> PassCtx<'_, K> {
+    /// Evaluates a pair known to overlap (`r2` < (Ra+Rb)²) and stores its outputs.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn contact(
+        &self,
+        a: usize,
+        b: usize,
+        d: Vec3,
+        r2: f64,
+        state: &mut u8,
+        hist: &mut Vec3,
+        out: &mut [f64; 6],
+        fnorm: &mut f64,
+    ) {
+        let (xa, xb) = (&self.geo[a].0, &self.geo[b].0);
+        let (ra, rb) = (xa[3], xb[3]);
+        let rsum = ra + rb;
+        let r = r2.sqrt();
+        let n = scale(d, 1.0 / r);
+        let (ka, kb) = (&self.kin[a].0, &self.kin[b].0);
+        let wsum = [ra * ka[3] + rb * kb[3], ra * ka[4] + rb * kb[4], ra * ka[5] + rb * kb[5]];
+        let vrel = add([ka[0] - kb[0], ka[1] - kb[1], ka[2] - kb[2]], cross(wsum, n));
+        let inp = PairInput {
+            normal: n,
+            overlap: rsum - r,
+            relative_velocity: vrel,
+            effective_radius: ra * rb / rsum,
+            effective_mass: 1.0 / (ka[6] + kb[6]),
+        };
+        let c = if self.ns == 1 {
+            &self.table[0]
+        } else {
+            &self.table[ka[7] as usize * self.ns + kb[7] as usize]
+        };
+        let o = c.evaluate(&inp, hist, self.dt);
+        let cr = cross(n, o.tangential);
+        *out = [o.force[0], o.force[1], o.force[2], cr[0], cr[1], cr[2]];
+        *fnorm = o.normal_force;
+        *state = IN_CONTACT | if o.sliding { SLIDING } else { 0 };
+    }
+}
+
+/// History key of the unordered pair of stable ids {a, b}; the stored history is expressed in
+/// the frame of the lower id (see [`Slot::flipped`]).
+#[inline]
+fn unordered_key(a: u32, b: u32) -> u64 {
+    pair_key(a.min(b), a.max(b))
+}
+
+impl Slot {
+    /// The same contact seen from the other sphere: history and force change sign; n × Ft
+    /// does not (both factors change sign); the normal force magnitude does not.
+    fn flipped(mut self) -> Self {
+        self.hist = [-self.hist[0], -self.hist[1], -self.hist[2]];
+        self.force = [-self.force[0], -self.force[1], -self.force[2]];
+        self
     }
 }
 
@@ -1134,7 +1350,7 @@ impl Simulation {
                 .zip(&self.pairs.b)
                 .map(|(&a, &b)| pair_key(ids[a as usize], ids[b as usize]))
                 .collect(),
-            pair_slots: self.pairs.slots.clone(),
+            pair_slots: (0..self.pairs.len()).map(|k| self.pairs.slot(k)).collect(),
             wall_keys: self
                 .wall_pairs
                 .p
@@ -1200,13 +1416,16 @@ impl Simulation {
                     "the rebuilt neighbour list differs from the saved one".into(),
                 ));
             }
-            sim.pairs.slots = s.pair_slots;
+            for (k, slot) in s.pair_slots.iter().enumerate() {
+                sim.pairs.set_slot(k, slot);
+            }
             sim.wall_pairs.slots = s.wall_slots;
             sim.ref_positions = s.ref_positions;
             sim.wall_ref_points = s.wall_ref_points;
             sim.list_valid = true;
             sim.forces_valid = s.forces_valid;
         }
+        sim.pack_all();
         Ok(sim)
     }
 }

@@ -25,8 +25,8 @@ fn shear_cell_box_is_dense_and_records_layer_loads() {
     // force on all free spheres.
     let mut f_free = [0.0; 3];
     for &k in &free {
-        for a in 0..3 {
-            f_free[a] += sim.particles.force[k][a];
+        for (acc, f) in f_free.iter_mut().zip(sim.particles.force[k]) {
+            *acc += f;
         }
     }
     let fb = sim.group_load(1).force;

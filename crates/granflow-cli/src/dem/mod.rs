@@ -23,3 +23,21 @@ pub fn run(cmd: DemCommand) -> anyhow::Result<()> {
         DemCommand::PlaneShear(a) => plane_shear::run(a),
     }
 }
+
+/// Reads a LAMMPS data file (`.gz` files are decompressed on the fly).
+pub fn read_data_file(path: &std::path::Path) -> anyhow::Result<granflow_dem::io::lammps_data::DataFile> {
+    use anyhow::Context;
+    let f = std::fs::File::open(path).with_context(|| format!("opening data file {}", path.display()))?;
+    let data = if path.extension().is_some_and(|e| e == "gz") {
+        granflow_dem::io::lammps_data::read(std::io::BufReader::new(flate2::read::GzDecoder::new(f)))
+    } else {
+        granflow_dem::io::lammps_data::read(std::io::BufReader::new(f))
+    };
+    data.with_context(|| format!("reading data file {}", path.display()))
+}
+
+/// Runs `f` on a rayon pool with `threads` threads (0 = rayon's default: all cores).
+pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    Ok(pool.install(f))
+}

@@ -22,7 +22,7 @@ use crate::vec3::Vec3;
 pub use hertz::{HertzCoeffs, HertzDamping};
 pub use hooke::HookeCoeffs;
 
-/// Geometry and kinematics of one contact, as seen from body `a` (the lower id).
+/// Geometry and kinematics of one contact, as seen from body `a`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairInput {
     /// Unit normal from the centre of `a` towards the centre of `b` (or towards the wall).

@@ -58,7 +58,12 @@ pub fn write_contacts(w: &mut impl Write, sim: &Simulation) -> std::io::Result<(
     let contacts: Vec<_> = sim.contacts().collect();
     header(w, sim, "ENTRIES", contacts.len())?;
     writeln!(w, "ITEM: ENTRIES id1 id2 fx fy fz fn lx ly lz overlap sliding")?;
-    for c in contacts {
+    for mut c in contacts {
+        if c.id_a > c.id_b {
+            std::mem::swap(&mut c.id_a, &mut c.id_b);
+            c.force = c.force.map(|x| -x);
+            c.branch = c.branch.map(|x| -x);
+        }
         writeln!(
             w,
             "{} {} {} {} {} {} {} {} {} {} {}",
