@@ -787,15 +787,17 @@ impl Simulation {
     fn rebuild(&mut self, allow_sort: bool) {
         let domain = self.cfg.domain;
         self.particles.position.par_iter_mut().for_each(|x| *x = domain.wrap(*x));
+        // Contact history of the old list, taken before any re-sort changes the indices.
+        let mut old = self.take_history();
         if allow_sort && self.cfg.sort_interval > 0 {
             self.rebuilds_since_sort += 1;
             // Sort at the very first build too: input files often list spheres in no spatial order.
             if self.rebuilds_since_sort >= self.cfg.sort_interval || self.rebuilds == 0 {
                 self.rebuilds_since_sort = 0;
-                self.spatial_sort();
+                let order = self.spatial_sort();
+                old.0.renumber(&order);
             }
         }
-        let old = self.take_history();
         let positions = self.particles.position.clone();
         self.build_lists(&positions);
         self.apply_history(&old.0, &old.1);
@@ -805,7 +807,9 @@ impl Simulation {
         self.rebuilds += 1;
     }
 
-    fn spatial_sort(&mut self) {
+    /// Re-sorts the columns along a Morton curve; returns `order` (new index k held old index
+    /// `order[k]`).
+    fn spatial_sort(&mut self) -> Vec<u32> {
         let rmax = self.particles.radius.iter().cloned().fold(0.0, f64::max);
         let grid =
             neighbor::CellGrid::new(&self.cfg.domain, &self.particles.position, 2.0 * rmax + self.cfg.skin);
@@ -814,21 +818,19 @@ impl Simulation {
         order.sort_by_key(|&k| keys[k as usize]); // stable: ties keep index order
         self.particles.permute(&order);
         self.refresh_group_tables();
+        order
     }
 
-    /// (sorted pair keys with slots, sorted wall keys with slots) of the current lists.
-    fn take_history(&self) -> (KeyedSlots, KeyedSlots) {
+    /// The live contacts of the current lists: pairs per particle index, walls keyed by
+    /// (sphere id, wall index), sorted.
+    fn take_history(&self) -> (OldContacts, KeyedSlots) {
         let ids = &self.particles.id;
         let pl = &self.pairs;
-        let mut ph: Vec<(u64, Slot)> = (0..pl.len())
+        let live: Vec<(u32, u32, Slot)> = (0..pl.len())
             .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.hist[k] != [0.0; 3])
-            .map(|k| {
-                let (ia, ib) = (ids[pl.a[k] as usize], ids[pl.b[k] as usize]);
-                let s = pl.slot(k);
-                (unordered_key(ia, ib), if ia < ib { s } else { s.flipped() })
-            })
+            .map(|k| (pl.a[k], pl.b[k], pl.slot(k)))
             .collect();
-        ph.sort_unstable_by_key(|e| e.0);
+        let ph = OldContacts::new(self.particles.len(), live);
         let mut wh: Vec<(u64, Slot)> = self
             .wall_pairs
             .p
@@ -842,22 +844,15 @@ impl Simulation {
         (ph, wh)
     }
 
-    fn apply_history(&mut self, ph: &[(u64, Slot)], wh: &[(u64, Slot)]) {
+    fn apply_history(&mut self, ph: &OldContacts, wh: &[(u64, Slot)]) {
         let ids = &self.particles.id;
         if !ph.is_empty() {
-            let (a, b) = (&self.pairs.a, &self.pairs.b);
-            let found: Vec<(usize, usize)> = (0..a.len())
-                .into_par_iter()
-                .filter_map(|k| {
-                    let key = unordered_key(ids[a[k] as usize], ids[b[k] as usize]);
-                    ph.binary_search_by_key(&key, |e| e.0).ok().map(|pos| (k, pos))
-                })
-                .collect();
-            for (k, pos) in found {
-                let s = ph[pos].1;
-                let pl = &mut self.pairs;
-                let s = if ids[pl.a[k] as usize] < ids[pl.b[k] as usize] { s } else { s.flipped() };
-                pl.set_slot(k, &s);
+            let pl = &mut self.pairs;
+            for k in 0..pl.a.len() {
+                let (a, b) = (pl.a[k], pl.b[k]);
+                if let Some(s) = ph.find(a, b) {
+                    pl.set_slot(k, &s);
+                }
             }
         }
         for k in 0..self.wall_pairs.p.len() {
@@ -1229,11 +1224,60 @@ impl<K: ContactKernel> PassCtx<'_, K> {
     }
 }
 
-/// History key of the unordered pair of stable ids {a, b}; the stored history is expressed in
-/// the frame of the lower id (see [`Slot::flipped`]).
-#[inline]
-fn unordered_key(a: u32, b: u32) -> u64 {
-    pair_key(a.min(b), a.max(b))
+/// Live contacts of an old pair list, indexed by the lower particle index of each pair (a
+/// CSR), for the history transfer at a rebuild: each new pair looks among the few old
+/// contacts of its lower-index sphere — local, no hashing, no global sort.
+struct OldContacts {
+    start: Vec<u32>,
+    /// (higher index, slot seen from the lower index).
+    entries: Vec<(u32, Slot)>,
+}
+
+impl OldContacts {
+    fn new(n: usize, live: Vec<(u32, u32, Slot)>) -> Self {
+        let mut start = vec![0u32; n + 1];
+        for (a, b, _) in &live {
+            start[(*a).min(*b) as usize + 1] += 1;
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut entries = vec![(0u32, Slot::default()); live.len()];
+        for (a, b, s) in live {
+            let (lo, hi, s) = if a < b { (a, b, s) } else { (b, a, s.flipped()) };
+            entries[fill[lo as usize] as usize] = (hi, s);
+            fill[lo as usize] += 1;
+        }
+        Self { start, entries }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Maps the indices through a re-sort (new index k held old index `order[k]`).
+    fn renumber(&mut self, order: &[u32]) {
+        let mut inv = vec![0u32; order.len()];
+        for (k, &o) in order.iter().enumerate() {
+            inv[o as usize] = k as u32;
+        }
+        let mut live = Vec::with_capacity(self.entries.len());
+        for lo in 0..order.len() {
+            for &(hi, s) in &self.entries[self.start[lo] as usize..self.start[lo + 1] as usize] {
+                live.push((inv[lo], inv[hi as usize], s));
+            }
+        }
+        *self = OldContacts::new(order.len(), live);
+    }
+
+    /// The old slot of pair (a, b), seen from `a`.
+    #[inline]
+    fn find(&self, a: u32, b: u32) -> Option<Slot> {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        let e = &self.entries[self.start[lo as usize] as usize..self.start[lo as usize + 1] as usize];
+        e.iter().find(|(h, _)| *h == hi).map(|&(_, s)| if a == lo { s } else { s.flipped() })
+    }
 }
 
 impl Slot {

@@ -106,3 +106,43 @@ fn same_seed_same_numbers_for_one_and_two_threads() {
     assert_eq!(one, run(2, 4), "thread count must not change the results");
     assert_ne!(one, run(1, 5), "a different seed gives a different packing");
 }
+
+/// Contact history must follow the spheres through re-sorting of the columns: the same run with
+/// a re-sort at every neighbour rebuild and without any re-sort agrees to round-off (sums over
+/// a sphere's contacts change order, nothing else).
+#[test]
+fn history_survives_resorting() {
+    let run = |sort_interval: u32, steps: u64| -> Vec<f64> {
+        let mut sim = build(21);
+        let cfg = sim.config().clone();
+        let mut cfg2 = cfg.clone();
+        cfg2.sort_interval = sort_interval;
+        // Rebuild the same set-up with the chosen sort interval.
+        let mut s2 = Simulation::new(cfg2).unwrap();
+        let base = s2.add_group("base", Motion::Prescribed, [0.125, 0.125, 0.01]);
+        for k in 0..sim.particles.len() {
+            let g = sim.particles.group[k];
+            let mut p = ParticleSpec::new(sim.particles.position[k], sim.particles.radius[k]);
+            p.id = Some(sim.particles.id[k]);
+            p.velocity = sim.particles.velocity[k];
+            p.group = if g == 0 { 0 } else { base };
+            s2.add_particle(p).unwrap();
+        }
+        s2.set_group_velocity(base, [0.3, 0.0, 0.0], [0.0; 3]).unwrap();
+        s2.set_time_step(sim.time_step()).unwrap();
+        sim = s2;
+        sim.run(steps).unwrap();
+        assert!(sim.rebuild_count() > 3, "rebuilds {}", sim.rebuild_count());
+        let mut v: Vec<(u32, f64)> = (0..sim.particles.len()).map(|k| (sim.particles.id[k], sim.particles.velocity[k][0])).collect();
+        v.sort_by_key(|e| e.0);
+        v.into_iter().map(|e| e.1).collect()
+    };
+    // Round-off differences grow exponentially in a granular packing (measured: 10⁻¹⁷ m/s
+    // after 200 steps, 10⁻¹⁴ after 400, 10⁻¹¹ after 800, 10⁻⁵ after 1600); a history lost or
+    // mismatched at a re-sort gives differences of order 10⁻¹ at once.
+    let sorted = run(1, 800);
+    let unsorted = run(0, 800);
+    let worst = sorted.iter().zip(&unsorted).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    println!("800 steps: largest velocity difference: {worst:e} m/s");
+    assert!(worst < 1e-9, "re-sorting changed the dynamics: {worst}");
+}
