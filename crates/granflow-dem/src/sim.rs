@@ -68,6 +68,10 @@ struct PairList {
     a: Vec<u32>,
     b: Vec<u32>,
     shift: Vec<u8>,
+    /// Surface gap at build time, rounded down (m; negative in contact). Between rebuilds a
+    /// pair can only touch once 2 × (largest displacement since the build) exceeds it, so
+    /// pairs farther apart are skipped without reading their positions.
+    gap: Vec<f32>,
     state: Vec<u8>,
     hist: Vec<Vec3>,
     out: Vec<[f64; 6]>,
@@ -635,11 +639,13 @@ impl Simulation {
         for w in &mut self.walls {
             w.point = axpy(w.point, dt, w.velocity);
         }
-        if self.needs_rebuild(disp2) {
+        let mut reach = 2.0 * self.max_displacement(disp2).sqrt();
+        if self.needs_rebuild(reach * 0.5) {
             self.rebuild(true);
             self.pack_all();
+            reach = 0.0;
         }
-        self.force_pass(dt);
+        self.force_pass(dt, reach);
         self.record_loads();
         {
             let p = &mut self.particles;
@@ -677,7 +683,8 @@ impl Simulation {
             self.rebuild(true);
         }
         self.pack_all();
-        self.force_pass(0.0);
+        let reach = 2.0 * self.max_displacement(self.free_displacement2()).sqrt();
+        self.force_pass(0.0, reach);
         self.record_loads();
         self.forces_valid = true;
         Ok(())
@@ -748,8 +755,41 @@ impl Simulation {
             .collect();
     }
 
-    /// `free_disp2`: the largest squared displacement of a free sphere since the last build.
-    fn needs_rebuild(&self, free_disp2: f64) -> bool {
+    /// Largest squared displacement of any sphere since the last build, given that of the free
+    /// ones (prescribed spheres, usually few, are checked here).
+    fn max_displacement(&self, free_disp2: f64) -> f64 {
+        if !self.list_valid || self.ref_positions.len() != self.particles.len() {
+            return f64::INFINITY;
+        }
+        let p = &self.particles;
+        let mut d2 = free_disp2;
+        for (gi, g) in self.groups.iter().enumerate() {
+            if g.motion == Motion::Prescribed && (norm2(g.velocity) > 0.0 || norm2(g.angular_velocity) > 0.0)
+            {
+                for &k in &self.group_members[gi] {
+                    let k = k as usize;
+                    d2 = d2.max(norm2(sub(p.position[k], self.ref_positions[k])));
+                }
+            }
+        }
+        d2
+    }
+
+    /// Largest squared displacement of a free sphere since the last build (for `setup`, where
+    /// the drift did not compute it).
+    fn free_displacement2(&self) -> f64 {
+        if self.ref_positions.len() != self.particles.len() {
+            return f64::INFINITY;
+        }
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&k| self.free[k])
+            .map(|k| norm2(sub(p.position[k], self.ref_positions[k])))
+            .fold(0.0, f64::max)
+    }
+
+    /// Rebuild when any sphere moved by `disp` ≥ half the skin (less the fastest wall's travel).
+    fn needs_rebuild(&self, disp: f64) -> bool {
         if !self.list_valid {
             return true;
         }
@@ -760,27 +800,7 @@ impl Simulation {
             .zip(&self.wall_ref_points)
             .map(|(w, r)| norm2(sub(w.point, *r)).sqrt())
             .fold(0.0, f64::max);
-        if wmax >= half {
-            return true;
-        }
-        let lim = (half - wmax) * (half - wmax);
-        if free_disp2 > lim {
-            return true;
-        }
-        // Prescribed spheres (few): checked directly.
-        let p = &self.particles;
-        for (gi, g) in self.groups.iter().enumerate() {
-            if g.motion == Motion::Prescribed && (norm2(g.velocity) > 0.0 || norm2(g.angular_velocity) > 0.0)
-            {
-                for &k in &self.group_members[gi] {
-                    let k = k as usize;
-                    if norm2(sub(p.position[k], self.ref_positions[k])) > lim {
-                        return true;
-                    }
-                }
-            }
-        }
-        false
+        wmax >= half || disp > half - wmax
     }
 
     /// Wraps, optionally re-sorts, and rebuilds the pair and wall lists, carrying the history.
@@ -849,6 +869,11 @@ impl Simulation {
         if !ph.is_empty() {
             let pl = &mut self.pairs;
             for k in 0..pl.a.len() {
+                // A pair apart at build time is not in contact now: the force pass would reset
+                // it anyway, and it may be skipped until it can touch (see `gap`).
+                if pl.gap[k] >= 0.0 {
+                    continue;
+                }
                 let (a, b) = (pl.a[k], pl.b[k]);
                 if let Some(s) = ph.find(a, b) {
                     pl.set_slot(k, &s);
@@ -871,6 +896,23 @@ impl Simulation {
         pl.a = raw.iter().map(|r| r.a).collect();
         pl.b = raw.iter().map(|r| r.b).collect();
         pl.shift = raw.iter().map(|r| r.shift).collect();
+        let shifts = neighbor::shift_table(&self.cfg.domain);
+        let skin = self.cfg.skin;
+        pl.gap = raw
+            .iter()
+            .map(|r| {
+                let (a, b) = (r.a as usize, r.b as usize);
+                let sh = shifts[r.shift as usize];
+                let d = [
+                    positions[b][0] + sh[0] - positions[a][0],
+                    positions[b][1] + sh[1] - positions[a][1],
+                    positions[b][2] + sh[2] - positions[a][2],
+                ];
+                let rsum = p.radius[a] + p.radius[b];
+                // Rounded down: the stored gap never exceeds the true one.
+                (norm2(d).sqrt() - rsum - 1e-6 * (rsum + skin)) as f32
+            })
+            .collect();
         pl.reset_outputs(raw.len());
         let (s, e) = neighbor::build_csr(p.len(), &pl.a, &pl.b);
         pl.csr_start = s;
@@ -894,17 +936,19 @@ impl Simulation {
         wl.slots = vec![Slot::default(); wl.p.len()];
     }
 
-    fn force_pass(&mut self, dt: f64) {
+    /// `reach`: twice the largest displacement since the last build (pairs whose build-time gap
+    /// is at least this far apart cannot touch and are skipped).
+    fn force_pass(&mut self, dt: f64, reach: f64) {
         // Take the table out for the pass (moving Vecs allocates nothing), dispatch once.
         let law = std::mem::replace(&mut self.law, LawTable::Hooke { pairs: Vec::new(), walls: Vec::new() });
         match &law {
-            LawTable::Hertz { pairs, walls } => self.force_pass_with(pairs, walls, dt),
-            LawTable::Hooke { pairs, walls } => self.force_pass_with(pairs, walls, dt),
+            LawTable::Hertz { pairs, walls } => self.force_pass_with(pairs, walls, dt, reach),
+            LawTable::Hooke { pairs, walls } => self.force_pass_with(pairs, walls, dt, reach),
         }
         self.law = law;
     }
 
-    fn force_pass_with<K: ContactKernel>(&mut self, table: &[K], wtable: &[K], dt: f64) {
+    fn force_pass_with<K: ContactKernel>(&mut self, table: &[K], wtable: &[K], dt: f64, reach: f64) {
         let ns = self.cfg.species.len();
         let nw = self.walls.len();
         let shifts = neighbor::shift_table(&self.cfg.domain);
@@ -912,10 +956,14 @@ impl Simulation {
         let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
         let pl = &mut self.pairs;
-        let (pa, pb, psh) = (&pl.a, &pl.b, &pl.shift);
+        let (pa, pb, psh, pgap) = (&pl.a, &pl.b, &pl.shift, &pl.gap);
         // One pair: writes its own columns only; returns whether it is in contact.
         let ctx = PassCtx { geo: &self.geo, kin: &self.kin, table, ns, dt };
         let eval = |k: usize, state: &mut u8, hist: &mut Vec3, out: &mut [f64; 6], fnorm: &mut f64| -> bool {
+            if pgap[k] as f64 >= reach {
+                debug_assert!(*state == 0);
+                return false;
+            }
             let (a, b) = (pa[k] as usize, pb[k] as usize);
             let xa = &ctx.geo[a].0;
             let xb = &ctx.geo[b].0;
@@ -944,7 +992,16 @@ impl Simulation {
             let acc = &mut self.scratch;
             acc.clear();
             acc.resize(force.len(), Line::default());
+            const AHEAD: usize = 12;
             for k in 0..pa.len() {
+                if let Some(&bn) = pb.get(k + AHEAD) {
+                    // The partner of a pair a few iterations ahead: its data arrive while this
+                    // pair is computed (the pass is bound by the latency of these loads).
+                    let bn = bn as usize;
+                    prefetch(&ctx.geo[bn]);
+                    prefetch(&ctx.kin[bn]);
+                    prefetch(&acc[bn]);
+                }
                 if eval(k, &mut pl.state[k], &mut pl.hist[k], &mut pl.out[k], &mut pl.normal_force[k]) {
                     let o = &pl.out[k];
                     let (a, b) = (pa[k] as usize, pb[k] as usize);
@@ -974,6 +1031,10 @@ impl Simulation {
                 .with_min_len(2048)
                 .enumerate()
                 .for_each(|(k, (((st, h), o), f))| {
+                    if let Some(&bn) = pb.get(k + 12) {
+                        prefetch(&ctx.geo[bn as usize]);
+                        prefetch(&ctx.kin[bn as usize]);
+                    }
                     eval(k, st, h, o, f);
                 });
             // Gather over the fixed-order CSR.
@@ -1170,6 +1231,19 @@ impl Simulation {
     pub fn is_free(&self, index: usize) -> bool {
         self.free[index]
     }
+}
+
+/// Hints the CPU to fetch the cache line of `x` (no effect on results).
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint: it never faults, reads no value into the program and
+    // cannot change its behaviour; `x` is a valid reference anyway.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(x as *const T as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 /// What the pair kernel reads in the force pass.

@@ -133,7 +133,8 @@ fn history_survives_resorting() {
         sim = s2;
         sim.run(steps).unwrap();
         assert!(sim.rebuild_count() > 3, "rebuilds {}", sim.rebuild_count());
-        let mut v: Vec<(u32, f64)> = (0..sim.particles.len()).map(|k| (sim.particles.id[k], sim.particles.velocity[k][0])).collect();
+        let mut v: Vec<(u32, f64)> =
+            (0..sim.particles.len()).map(|k| (sim.particles.id[k], sim.particles.velocity[k][0])).collect();
         v.sort_by_key(|e| e.0);
         v.into_iter().map(|e| e.1).collect()
     };

@@ -78,6 +78,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "threads": rayon::current_num_threads(),
             "time_step": sim.time_step(),
             "neighbor_rebuilds": sim.rebuild_count() - rebuilds0,
+            "neighbor_pairs": sim.neighbor_pairs(),
+            "contacts": sim.thermo().contacts,
             "wall_seconds": wall,
             "particle_steps_per_second": n as f64 * args.steps as f64 / wall,
         }))
