@@ -674,8 +674,13 @@ impl Simulation {
     }
 
     /// Builds the lists and computes the forces of the current state (without history
-    /// increments), as LAMMPS's `setup` does. Called automatically by the first step.
+    /// increments), as LAMMPS's `setup` does. Called automatically by the first step; does
+    /// nothing when the forces are already known (after a step, or in a restored checkpoint,
+    /// which must continue exactly as saved).
     pub fn setup(&mut self) -> Result<(), DemError> {
+        if self.forces_valid && self.list_valid {
+            return Ok(());
+        }
         self.check_box()?;
         if !self.list_valid {
             // A restored checkpoint arrives with a valid list, so sorting here never reorders

@@ -1,10 +1,588 @@
-//! `granflow dem run`.
+//! `granflow dem run CONFIG.toml --out DIR`: a DEM box from a TOML config.
+//!
+//! Writes `DIR/thermo.csv` (one row every `output.thermo_every` steps), particle snapshots
+//! (`DIR/vtk/particles_STEP.vtk`, `DIR/dump/particles_STEP.lammpstrj`), contact dumps
+//! (`DIR/contacts/contacts_STEP.lammpstrj`), `DIR/checkpoint.bin` every
+//! `output.checkpoint_every` steps and `DIR/summary.json` at the end — every file atomically.
+//! `--resume` continues from `DIR/checkpoint.bin` bit-identically (the physics comes from the
+//! checkpoint; the `[run]` and `[output]` sections of the config may be changed, e.g. to extend
+//! the run). See docs/dem.md for every key.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use granflow_dem::insertion::{SizeClass, random_packing};
+use granflow_dem::{
+    ContactModel, Domain, Material, Motion, ParticleSpec, PlaneWall, SimConfig, Simulation, checkpoint, io,
+    problems,
+};
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::output::{atomic_write, create_out_dir, read_toml, write_json};
 
 /// Flags of `granflow dem run`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The TOML config (see docs/dem.md).
+    config: PathBuf,
+    /// Output folder (created if needed).
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue from OUT/checkpoint.bin.
+    #[arg(long)]
+    resume: bool,
+    /// Worker threads (0 = all cores); overrides `run.threads`.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The whole config file.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// The box.
+    pub domain: Domain,
+    /// Gravity, m/s².
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    /// Verlet skin, m (default 0.1 × the largest diameter).
+    #[serde(default)]
+    pub skin: Option<f64>,
+    /// Re-sort the particle columns every this many neighbour rebuilds (0 = never).
+    #[serde(default = "default_sort")]
+    pub sort_interval: u32,
+    /// Species 0, 1, … (`[[materials]]`).
+    pub materials: Vec<Material>,
+    /// Contact law (`[contact] law = "hertz-mindlin" | "hooke"`).
+    #[serde(default)]
+    pub contact: ContactModel,
+    /// Plane walls (`[[walls]]`).
+    #[serde(default)]
+    pub walls: Vec<PlaneWall>,
+    /// Initial particles.
+    pub particles: ParticleSource,
+    /// Run length and time step.
+    pub run: RunSection,
+    /// Output cadence.
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+fn default_sort() -> u32 {
+    20
+}
+
+/// Where the initial particles come from.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "source", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ParticleSource {
+    /// Random non-overlapping polydisperse insertion.
+    Random {
+        /// Seed of the insertion (and of the initial velocities).
+        seed: u64,
+        /// Size classes `[{ diameter = …, count = … }]` (m).
+        #[serde(default)]
+        classes: Vec<SizeClass>,
+        /// Instead of `classes`: the 750 spheres of thesis App. A.1 scaled to this mean diameter (m).
+        #[serde(default)]
+        app_a1_mean_diameter: Option<f64>,
+        /// Insertion region (default: the domain).
+        #[serde(default)]
+        region_lo: Option<[f64; 3]>,
+        /// Insertion region upper corner.
+        #[serde(default)]
+        region_hi: Option<[f64; 3]>,
+        /// Minimum surface gap between inserted spheres, m.
+        #[serde(default)]
+        gap: f64,
+        /// Trials per sphere before giving up.
+        #[serde(default = "default_attempts")]
+        max_attempts: usize,
+        /// Initial velocity components uniform in ±this, m/s.
+        #[serde(default)]
+        velocity_scale: f64,
+        /// Species of the inserted spheres.
+        #[serde(default)]
+        species: u16,
+    },
+    /// A LAMMPS `atom_style sphere` data file (gzip accepted).
+    Data {
+        /// Path, relative to the config file's folder.
+        path: PathBuf,
+        /// Factor applied to lengths (positions, diameters, box is taken from `[domain]`).
+        #[serde(default = "one")]
+        length_scale: f64,
+        /// Factor applied to velocities.
+        #[serde(default = "one")]
+        velocity_scale: f64,
+        /// Factor applied to angular velocities.
+        #[serde(default = "one")]
+        spin_scale: f64,
+        /// Use the file's densities (times `density_scale`) instead of the material's.
+        #[serde(default)]
+        use_file_density: bool,
+        /// Factor applied to the file's densities.
+        #[serde(default = "one")]
+        density_scale: f64,
+        /// Atom types held fixed (a prescribed group at rest), e.g. `[2]` for the chute base.
+        #[serde(default)]
+        fixed_types: Vec<u32>,
+    },
+}
+
+fn default_attempts() -> usize {
+    1_000_000
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Run length and time step.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Steps to run (total, counted from step 0).
+    #[serde(default)]
+    pub steps: Option<u64>,
+    /// Or: simulated time to reach, s.
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// Explicit time step, s.
+    #[serde(default)]
+    pub time_step: Option<f64>,
+    /// Or: fraction of the critical step (default 0.25, thesis App. A.1).
+    #[serde(default)]
+    pub safety_factor: Option<f64>,
+    /// Worker threads (0 = all cores).
+    #[serde(default)]
+    pub threads: usize,
+}
+
+/// Output cadence in steps (0 = never).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Thermo row every this many steps.
+    #[serde(default = "default_thermo")]
+    pub thermo_every: u64,
+    /// VTK snapshot every this many steps.
+    #[serde(default)]
+    pub vtk_every: u64,
+    /// LAMMPS-style particle dump every this many steps.
+    #[serde(default)]
+    pub dump_every: u64,
+    /// Contact-force dump every this many steps.
+    #[serde(default)]
+    pub contacts_every: u64,
+    /// Checkpoint every this many steps (one is always written at the end).
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+
+fn default_thermo() -> u64 {
+    100
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self { thermo_every: 100, vtk_every: 0, dump_every: 0, contacts_every: 0, checkpoint_every: 0 }
+    }
+}
+
+/// Builds the simulation described by a config (`base` resolves relative paths).
+pub fn build(cfg: &RunConfig, base: &Path) -> anyhow::Result<Simulation> {
+    if cfg.materials.is_empty() {
+        bail!("materials: at least one [[materials]] entry is required");
+    }
+    // Particles first (the skin default needs the largest diameter).
+    let mut specs: Vec<ParticleSpec> = Vec::new();
+    let mut fixed: Vec<bool> = Vec::new();
+    match &cfg.particles {
+        ParticleSource::Random {
+            seed,
+            classes,
+            app_a1_mean_diameter,
+            region_lo,
+            region_hi,
+            gap,
+            max_attempts,
+            velocity_scale,
+            species,
+        } => {
+            let classes = match (app_a1_mean_diameter, classes.is_empty()) {
+                (Some(d), true) => problems::app_a1_size_classes(*d),
+                (None, false) => classes.clone(),
+                _ => bail!("particles: give exactly one of `classes` and `app_a1_mean_diameter`"),
+            };
+            let lo = region_lo.unwrap_or(cfg.domain.lo);
+            let hi = region_hi.unwrap_or(cfg.domain.hi);
+            let placed = random_packing(&cfg.domain, lo, hi, &classes, *gap, *seed, *max_attempts)?;
+            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed.wrapping_add(1));
+            for p in placed {
+                let mut s = ParticleSpec::new(p.position, p.radius);
+                s.species = *species;
+                if *velocity_scale != 0.0 {
+                    s.velocity = [0, 1, 2].map(|_| velocity_scale * (2.0 * rng.random::<f64>() - 1.0));
+                }
+                specs.push(s);
+                fixed.push(false);
+            }
+        }
+        ParticleSource::Data {
+            path,
+            length_scale,
+            velocity_scale,
+            spin_scale,
+            use_file_density,
+            density_scale,
+            fixed_types,
+        } => {
+            let path = base.join(path);
+            let data = super::read_data_file(&path)?;
+            for a in &data.atoms {
+                let mut s =
+                    ParticleSpec::new(a.position.map(|x| x * length_scale), 0.5 * a.diameter * length_scale);
+                s.id = Some(a.id);
+                s.velocity = a.velocity.map(|v| v * velocity_scale);
+                s.spin = a.spin.map(|w| w * spin_scale);
+                if *use_file_density {
+                    s.density = Some(a.density * density_scale);
+                }
+                let is_fixed = fixed_types.contains(&a.atom_type);
+                if is_fixed {
+                    s.velocity = [0.0; 3];
+                    s.spin = [0.0; 3];
+                }
+                specs.push(s);
+                fixed.push(is_fixed);
+            }
+        }
+    }
+    let dmax = specs.iter().map(|s| 2.0 * s.radius).fold(0.0, f64::max);
+    let skin = cfg.skin.unwrap_or(0.1 * dmax);
+    let sim_cfg = SimConfig {
+        domain: cfg.domain,
+        species: cfg.materials.clone(),
+        contact: cfg.contact,
+        gravity: cfg.gravity,
+        skin,
+        sort_interval: cfg.sort_interval,
+    };
+    let mut sim = Simulation::new(sim_cfg)?;
+    for w in &cfg.walls {
+        sim.add_wall(*w)?;
+    }
+    let fixed_group = if fixed.iter().any(|&f| f) {
+        Some(sim.add_group("fixed", Motion::Prescribed, [0.0; 3]))
+    } else {
+        None
+    };
+    for (mut s, f) in specs.into_iter().zip(fixed) {
+        if f {
+            s.group = fixed_group.expect("fixed group exists");
+        }
+        sim.add_particle(s).with_context(|| "adding particles")?;
+    }
+    match (cfg.run.time_step, cfg.run.safety_factor) {
+        (Some(dt), None) => sim.set_time_step(dt)?,
+        (None, sf) => {
+            sim.set_time_step_from_safety_factor(sf.unwrap_or(0.25))?;
+        }
+        (Some(_), Some(_)) => bail!("run: give at most one of `time_step` and `safety_factor`"),
+    }
+    Ok(sim)
+}
+
+/// Thermo rows kept across restarts (they travel in the checkpoint's caller blob).
+#[derive(Debug, Default, Serialize, Deserialize)]
+struct Progress {
+    rows: Vec<Vec<f64>>,
+}
+
+fn thermo_header(nwalls: usize) -> Vec<String> {
+    let mut h: Vec<String> = [
+        "step",
+        "time",
+        "kinetic_energy",
+        "rotational_energy",
+        "contacts",
+        "sliding_contacts",
+        "wall_contacts",
+        "max_relative_overlap",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for w in 0..nwalls {
+        for c in ["fx", "fy", "fz"] {
+            h.push(format!("wall{w}_{c}"));
+        }
+    }
+    h
+}
+
+fn thermo_row(sim: &Simulation) -> Vec<f64> {
+    let t = sim.thermo();
+    let mut r = vec![
+        t.step as f64,
+        t.time,
+        t.kinetic_energy,
+        t.rotational_energy,
+        t.contacts as f64,
+        t.sliding_contacts as f64,
+        t.wall_contacts as f64,
+        t.max_relative_overlap,
+    ];
+    for w in 0..sim.walls().len() {
+        r.extend(sim.wall_load(w).force);
+    }
+    r
+}
+
+fn save_thermo(out: &Path, sim: &Simulation, prog: &Progress) -> anyhow::Result<()> {
+    let mut t = crate::output::CsvTable::new(thermo_header(sim.walls().len()))?;
+    for r in &prog.rows {
+        t.row(r.iter().map(|x| format!("{x}")))?;
+    }
+    t.save(&out.join("thermo.csv"))
+}
+
+fn snapshot(
+    dir: &Path,
+    sub: &str,
+    name: String,
+    f: impl FnOnce(&mut Vec<u8>) -> std::io::Result<()>,
+) -> anyhow::Result<()> {
+    let d = dir.join(sub);
+    create_out_dir(&d)?;
+    let mut buf = Vec::new();
+    f(&mut buf).context("formatting snapshot")?;
+    atomic_write(&d.join(name), &buf)
+}
 
 /// Runs `granflow dem run`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`granflow dem run` is not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg: RunConfig = read_toml(&args.config)?;
+    let base = args.config.parent().map(Path::to_path_buf).unwrap_or_default();
+    create_out_dir(&args.out)?;
+    let threads = args.threads.unwrap_or(cfg.run.threads);
+    let out = args.out.clone();
+    let resume = args.resume;
+    let quiet = args.quiet;
+    super::with_threads(threads, move || run_in_pool(&cfg, &base, &out, resume, quiet))?
+}
+
+fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bool) -> anyhow::Result<()> {
+    let ck_path = out.join("checkpoint.bin");
+    let (mut sim, mut prog) = if resume {
+        let bytes =
+            std::fs::read(&ck_path).with_context(|| format!("--resume: reading {}", ck_path.display()))?;
+        let (sim, user) = checkpoint::from_bytes(&bytes)?;
+        let prog: Progress =
+            postcard::from_bytes(&user).context("decoding the thermo rows of the checkpoint")?;
+        (sim, prog)
+    } else {
+        (build(cfg, base)?, Progress::default())
+    };
+    let dt = sim.time_step();
+    let total = match (cfg.run.steps, cfg.run.duration) {
+        (Some(n), None) => n,
+        (None, Some(t)) if t > 0.0 && t.is_finite() => (t / dt).ceil() as u64,
+        (None, Some(t)) => bail!("run.duration = {t} must be a positive number of seconds"),
+        _ => bail!("run: give exactly one of `steps` and `duration`"),
+    };
+    let o = &cfg.output;
+    let every = |n: u64, step: u64| n > 0 && step % n == 0;
+    let write_outputs = |sim: &Simulation, prog: &mut Progress| -> anyhow::Result<()> {
+        let step = sim.step_count();
+        if every(o.thermo_every, step) && prog.rows.last().is_none_or(|r| r[0] < step as f64) {
+            prog.rows.push(thermo_row(sim));
+        }
+        if every(o.vtk_every, step) {
+            snapshot(out, "vtk", format!("particles_{step:010}.vtk"), |b| io::vtk::write_particles(b, sim))?;
+        }
+        if every(o.dump_every, step) {
+            snapshot(out, "dump", format!("particles_{step:010}.lammpstrj"), |b| {
+                io::dump::write_particles(b, sim)
+            })?;
+        }
+        if every(o.contacts_every, step) {
+            snapshot(out, "contacts", format!("contacts_{step:010}.lammpstrj"), |b| {
+                io::dump::write_contacts(b, sim)
+            })?;
+        }
+        Ok(())
+    };
+    sim.setup()?;
+    if sim.step_count() == 0 {
+        write_outputs(&sim, &mut prog)?;
+    }
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  t = {msg}  ETA {eta}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_position(sim.step_count().min(total));
+        b
+    };
+    let t0 = Instant::now();
+    let start_step = sim.step_count();
+    while sim.step_count() < total {
+        sim.step()?;
+        write_outputs(&sim, &mut prog)?;
+        let step = sim.step_count();
+        if every(o.checkpoint_every, step) {
+            save_checkpoint(out, &sim, &prog)?;
+        }
+        if step % 100 == 0 || step == total {
+            bar.set_position(step);
+            bar.set_message(format!("{:.6e} s", sim.time()));
+        }
+    }
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    save_checkpoint(out, &sim, &prog)?;
+    let th = sim.thermo();
+    let steps_run = sim.step_count() - start_step;
+    write_json(
+        &out.join("summary.json"),
+        &serde_json::json!({
+            "particles": sim.particles.len(),
+            "steps": sim.step_count(),
+            "steps_this_run": steps_run,
+            "time_step": dt,
+            "simulated_time": sim.time(),
+            "wall_seconds": wall,
+            "particle_steps_per_second": if wall > 0.0 { sim.particles.len() as f64 * steps_run as f64 / wall } else { 0.0 },
+            "threads": rayon::current_num_threads(),
+            "neighbor_rebuilds": sim.rebuild_count(),
+            "final": th,
+        }),
+    )?;
+    Ok(())
+}
+
+fn save_checkpoint(out: &Path, sim: &Simulation, prog: &Progress) -> anyhow::Result<()> {
+    let user = postcard::to_allocvec(prog).context("encoding thermo rows")?;
+    let bytes = checkpoint::to_bytes(sim, &user)?;
+    atomic_write(&out.join("checkpoint.bin"), &bytes)?;
+    save_thermo(out, sim, prog)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CFG: &str = r#"
+gravity = [0.0, 0.0, -9.81]
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [0.2, 0.2, 0.3]
+periodic = [true, true, false]
+
+[[materials]]
+density = 1095.0
+youngs_modulus = 1e7
+poisson_ratio = 0.34
+friction = 0.6
+restitution = 0.75
+
+[contact]
+law = "hertz-mindlin"
+damping = "calibrated"
+
+[[walls]]
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+friction = 0.3
+
+[particles]
+source = "random"
+seed = 3
+classes = [{ diameter = 0.02, count = 150 }, { diameter = 0.03, count = 30 }]
+velocity_scale = 0.5
+
+[run]
+steps = 600
+safety_factor = 0.25
+
+[output]
+thermo_every = 50
+dump_every = 300
+vtk_every = 300
+contacts_every = 300
+checkpoint_every = 300
+"#;
+
+    fn run_cfg(dir: &Path, text: &str, resume: bool) {
+        let cfg_path = dir.join("c.toml");
+        std::fs::write(&cfg_path, text).expect("write config");
+        run(Args { config: cfg_path, out: dir.join("out"), resume, threads: Some(1), quiet: true })
+            .expect("run");
+    }
+
+    #[test]
+    fn run_writes_outputs_and_resume_is_bit_identical() {
+        let a = tempfile::tempdir().expect("tempdir");
+        run_cfg(a.path(), CFG, false);
+        let out = a.path().join("out");
+        for f in ["thermo.csv", "summary.json", "checkpoint.bin", "vtk/particles_0000000600.vtk"] {
+            assert!(out.join(f).exists(), "{f} missing");
+        }
+        let thermo = std::fs::read_to_string(out.join("thermo.csv")).expect("thermo");
+        assert_eq!(thermo.lines().count(), 1 + 13, "{thermo}");
+        // Interrupted run: stop at 300, resume to 600.
+        let b = tempfile::tempdir().expect("tempdir");
+        run_cfg(b.path(), &CFG.replace("steps = 600", "steps = 300"), false);
+        run_cfg(b.path(), CFG, true);
+        let out_b = b.path().join("out");
+        for f in
+            ["dump/particles_0000000600.lammpstrj", "contacts/contacts_0000000600.lammpstrj", "thermo.csv"]
+        {
+            let x = std::fs::read(out.join(f)).expect("a");
+            let y = std::fs::read(out_b.join(f)).expect("b");
+            assert!(x == y, "{f} differs after resume");
+        }
+    }
+
+    /// Every shipped example parses; those that need no external file also build.
+    #[test]
+    fn shipped_examples_parse_and_build() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dem");
+        let mut n = 0;
+        for e in std::fs::read_dir(&dir).expect("examples/dem") {
+            let p = e.expect("entry").path();
+            if p.extension().is_none_or(|x| x != "toml") {
+                continue;
+            }
+            let Ok(cfg) = read_toml::<RunConfig>(&p) else {
+                // Configs of other commands (plane-shear) live here too.
+                continue;
+            };
+            n += 1;
+            if matches!(cfg.particles, ParticleSource::Random { .. }) {
+                let sim = build(&cfg, &dir).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+                assert!(sim.particles.len() > 0);
+            }
+        }
+        assert!(n >= 3, "expected the shipped `dem run` examples, found {n}");
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let d = tempfile::tempdir().expect("tempdir");
+        let p = d.path().join("c.toml");
+        std::fs::write(&p, CFG.replace("seed = 3", "seed = 3\nsede = 4")).expect("write");
+        let e = read_toml::<RunConfig>(&p).expect_err("must fail");
+        assert!(format!("{e}").contains("sede"), "{e}");
+    }
 }
