@@ -398,7 +398,7 @@ fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bo
         _ => bail!("run: give exactly one of `steps` and `duration`"),
     };
     let o = &cfg.output;
-    let every = |n: u64, step: u64| n > 0 && step % n == 0;
+    let every = |n: u64, step: u64| n > 0 && step.is_multiple_of(n);
     let write_outputs = |sim: &Simulation, prog: &mut Progress| -> anyhow::Result<()> {
         let step = sim.step_count();
         if every(o.thermo_every, step) && prog.rows.last().is_none_or(|r| r[0] < step as f64) {
@@ -443,7 +443,7 @@ fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bo
         if every(o.checkpoint_every, step) {
             save_checkpoint(out, &sim, &prog)?;
         }
-        if step % 100 == 0 || step == total {
+        if step.is_multiple_of(100) || step == total {
             bar.set_position(step);
             bar.set_message(format!("{:.6e} s", sim.time()));
         }
@@ -571,7 +571,7 @@ checkpoint_every = 300
             n += 1;
             if matches!(cfg.particles, ParticleSource::Random { .. }) {
                 let sim = build(&cfg, &dir).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
-                assert!(sim.particles.len() > 0);
+                assert!(!sim.particles.is_empty());
             }
         }
         assert!(n >= 3, "expected the shipped `dem run` examples, found {n}");
