@@ -598,7 +598,38 @@ impl Simulation {
         let h = 0.5 * dt;
         let g = self.cfg.gravity;
         // Half kick + drift, fused with the largest displacement since the last list build.
-        let disp2 = {
+        let disp2 = if rayon::current_num_threads() == 1 {
+            // The same arithmetic as the parallel branch, as a plain loop (no splitting overhead).
+            let p = &mut self.particles;
+            let refs = &self.ref_positions;
+            let valid = self.list_valid && refs.len() == p.len();
+            let mut dmax = 0.0f64;
+            for k in 0..p.len() {
+                if !self.free[k] {
+                    continue;
+                }
+                let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
+                let v = &mut p.velocity[k];
+                *v = [
+                    v[0] + h * (f[0] * im + g[0]),
+                    v[1] + h * (f[1] * im + g[1]),
+                    v[2] + h * (f[2] * im + g[2]),
+                ];
+                let w = &mut p.spin[k];
+                *w = axpy(*w, h * ii, t);
+                let x = &mut p.position[k];
+                *x = axpy(*x, dt, *v);
+                let ge = &mut self.geo[k].0;
+                ge[0] = x[0];
+                ge[1] = x[1];
+                ge[2] = x[2];
+                let ki = &mut self.kin[k].0;
+                ki[..3].copy_from_slice(v);
+                ki[3..6].copy_from_slice(w);
+                dmax = dmax.max(if valid { norm2(sub(*x, refs[k])) } else { f64::INFINITY });
+            }
+            dmax
+        } else {
             let p = &mut self.particles;
             let free = &self.free;
             let refs = &self.ref_positions;
@@ -647,7 +678,23 @@ impl Simulation {
         }
         self.force_pass(dt, reach);
         self.record_loads();
-        {
+        if rayon::current_num_threads() == 1 {
+            let p = &mut self.particles;
+            for k in 0..p.len() {
+                if !self.free[k] {
+                    continue;
+                }
+                let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
+                let v = &mut p.velocity[k];
+                *v = [
+                    v[0] + h * (f[0] * im + g[0]),
+                    v[1] + h * (f[1] * im + g[1]),
+                    v[2] + h * (f[2] * im + g[2]),
+                ];
+                let w = &mut p.spin[k];
+                *w = axpy(*w, h * ii, t);
+            }
+        } else {
             let p = &mut self.particles;
             let free = &self.free;
             p.velocity
@@ -719,6 +766,16 @@ impl Simulation {
             }
             let v = g.velocity;
             let om = g.angular_velocity;
+            if norm2(v) == 0.0
+                && norm2(om) == 0.0
+                && self.group_members[gi].iter().all(|&k| {
+                    let k = k as usize;
+                    self.particles.velocity[k] == [0.0; 3] && self.particles.spin[k] == [0.0; 3]
+                })
+            {
+                // At rest and already at rest: nothing moves, the hot copies are current.
+                continue;
+            }
             let rotating = norm2(om) > 0.0;
             let c_old = g.center;
             g.center = axpy(g.center, dt, v);
