@@ -604,6 +604,8 @@ impl Simulation {
             let refs = &self.ref_positions;
             let valid = self.list_valid && refs.len() == p.len();
             let mut dmax = 0.0f64;
+            // Ten columns indexed together (refs may be empty): an index loop is the clear form.
+            #[allow(clippy::needless_range_loop)]
             for k in 0..p.len() {
                 if !self.free[k] {
                     continue;
