@@ -611,23 +611,17 @@ impl Simulation {
                     continue;
                 }
                 let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
-                let v = &mut p.velocity[k];
-                *v = [
-                    v[0] + h * (f[0] * im + g[0]),
-                    v[1] + h * (f[1] * im + g[1]),
-                    v[2] + h * (f[2] * im + g[2]),
-                ];
-                let w = &mut p.spin[k];
-                *w = axpy(*w, h * ii, t);
+                half_kick(&mut p.velocity[k], &mut p.spin[k], f, t, im, ii, h, g);
+                let (v, w) = (p.velocity[k], p.spin[k]);
                 let x = &mut p.position[k];
-                *x = axpy(*x, dt, *v);
+                *x = axpy(*x, dt, v);
                 let ge = &mut self.geo[k].0;
                 ge[0] = x[0];
                 ge[1] = x[1];
                 ge[2] = x[2];
                 let ki = &mut self.kin[k].0;
-                ki[..3].copy_from_slice(v);
-                ki[3..6].copy_from_slice(w);
+                ki[..3].copy_from_slice(&v);
+                ki[3..6].copy_from_slice(&w);
                 dmax = dmax.max(if valid { norm2(sub(*x, refs[k])) } else { f64::INFINITY });
             }
             dmax
@@ -649,12 +643,7 @@ impl Simulation {
                 .with_min_len(1024)
                 .map(|(k, (((((((v, x), w), f), t), (im, ii)), fr), (ge, ki)))| {
                     if *fr {
-                        *v = [
-                            v[0] + h * (f[0] * im + g[0]),
-                            v[1] + h * (f[1] * im + g[1]),
-                            v[2] + h * (f[2] * im + g[2]),
-                        ];
-                        *w = axpy(*w, h * ii, *t);
+                        half_kick(v, w, *f, *t, *im, *ii, h, g);
                         *x = axpy(*x, dt, *v);
                         ge.0[0] = x[0];
                         ge.0[1] = x[1];
@@ -687,14 +676,7 @@ impl Simulation {
                     continue;
                 }
                 let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
-                let v = &mut p.velocity[k];
-                *v = [
-                    v[0] + h * (f[0] * im + g[0]),
-                    v[1] + h * (f[1] * im + g[1]),
-                    v[2] + h * (f[2] * im + g[2]),
-                ];
-                let w = &mut p.spin[k];
-                *w = axpy(*w, h * ii, t);
+                half_kick(&mut p.velocity[k], &mut p.spin[k], f, t, im, ii, h, g);
             }
         } else {
             let p = &mut self.particles;
@@ -708,12 +690,7 @@ impl Simulation {
                 .zip(free.par_iter())
                 .for_each(|(((((v, w), f), t), (im, ii)), fr)| {
                     if *fr {
-                        *v = [
-                            v[0] + h * (f[0] * im + g[0]),
-                            v[1] + h * (f[1] * im + g[1]),
-                            v[2] + h * (f[2] * im + g[2]),
-                        ];
-                        *w = axpy(*w, h * ii, *t);
+                        half_kick(v, w, *f, *t, *im, *ii, h, g);
                     }
                 });
         }
@@ -1295,6 +1272,14 @@ impl Simulation {
     pub fn is_free(&self, index: usize) -> bool {
         self.free[index]
     }
+}
+
+/// Half kick of one free sphere (velocity Verlet): v += h (F/m + g), ω += h T/I.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn half_kick(v: &mut Vec3, w: &mut Vec3, f: Vec3, t: Vec3, im: f64, ii: f64, h: f64, g: Vec3) {
+    *v = [v[0] + h * (f[0] * im + g[0]), v[1] + h * (f[1] * im + g[1]), v[2] + h * (f[2] * im + g[2])];
+    *w = axpy(*w, h * ii, t);
 }
 
 /// Hints the CPU to fetch the cache line of `x` (no effect on results).
