@@ -68,10 +68,6 @@ struct PairList {
     a: Vec<u32>,
     b: Vec<u32>,
     shift: Vec<u8>,
-    /// Surface gap at build time, rounded down (m; negative in contact). Between rebuilds a
-    /// pair can only touch once 2 × (largest displacement since the build) exceeds it, so
-    /// pairs farther apart are skipped without reading their positions.
-    gap: Vec<f32>,
     state: Vec<u8>,
     hist: Vec<Vec3>,
     out: Vec<[f64; 6]>,
@@ -661,13 +657,11 @@ impl Simulation {
         for w in &mut self.walls {
             w.point = axpy(w.point, dt, w.velocity);
         }
-        let mut reach = 2.0 * self.max_displacement(disp2).sqrt();
-        if self.needs_rebuild(reach * 0.5) {
+        if self.needs_rebuild(self.max_displacement(disp2).sqrt()) {
             self.rebuild(true);
             self.pack_all();
-            reach = 0.0;
         }
-        self.force_pass(dt, reach);
+        self.force_pass(dt);
         self.record_loads();
         if rayon::current_num_threads() == 1 {
             let p = &mut self.particles;
@@ -714,8 +708,7 @@ impl Simulation {
             self.rebuild(true);
         }
         self.pack_all();
-        let reach = 2.0 * self.max_displacement(self.free_displacement2()).sqrt();
-        self.force_pass(0.0, reach);
+        self.force_pass(0.0);
         self.record_loads();
         self.forces_valid = true;
         Ok(())
@@ -816,19 +809,6 @@ impl Simulation {
         d2
     }
 
-    /// Largest squared displacement of a free sphere since the last build (for `setup`, where
-    /// the drift did not compute it).
-    fn free_displacement2(&self) -> f64 {
-        if self.ref_positions.len() != self.particles.len() {
-            return f64::INFINITY;
-        }
-        let p = &self.particles;
-        (0..p.len())
-            .filter(|&k| self.free[k])
-            .map(|k| norm2(sub(p.position[k], self.ref_positions[k])))
-            .fold(0.0, f64::max)
-    }
-
     /// Rebuild when any sphere moved by `disp` ≥ half the skin (less the fastest wall's travel).
     fn needs_rebuild(&self, disp: f64) -> bool {
         if !self.list_valid {
@@ -910,11 +890,6 @@ impl Simulation {
         if !ph.is_empty() {
             let pl = &mut self.pairs;
             for k in 0..pl.a.len() {
-                // A pair apart at build time is not in contact now: the force pass would reset
-                // it anyway, and it may be skipped until it can touch (see `gap`).
-                if pl.gap[k] >= 0.0 {
-                    continue;
-                }
                 let (a, b) = (pl.a[k], pl.b[k]);
                 if let Some(s) = ph.find(a, b) {
                     pl.set_slot(k, &s);
@@ -937,23 +912,6 @@ impl Simulation {
         pl.a = raw.iter().map(|r| r.a).collect();
         pl.b = raw.iter().map(|r| r.b).collect();
         pl.shift = raw.iter().map(|r| r.shift).collect();
-        let shifts = neighbor::shift_table(&self.cfg.domain);
-        let skin = self.cfg.skin;
-        pl.gap = raw
-            .iter()
-            .map(|r| {
-                let (a, b) = (r.a as usize, r.b as usize);
-                let sh = shifts[r.shift as usize];
-                let d = [
-                    positions[b][0] + sh[0] - positions[a][0],
-                    positions[b][1] + sh[1] - positions[a][1],
-                    positions[b][2] + sh[2] - positions[a][2],
-                ];
-                let rsum = p.radius[a] + p.radius[b];
-                // Rounded down: the stored gap never exceeds the true one.
-                (norm2(d).sqrt() - rsum - 1e-6 * (rsum + skin)) as f32
-            })
-            .collect();
         pl.reset_outputs(raw.len());
         let (s, e) = neighbor::build_csr(p.len(), &pl.a, &pl.b);
         pl.csr_start = s;
@@ -977,19 +935,17 @@ impl Simulation {
         wl.slots = vec![Slot::default(); wl.p.len()];
     }
 
-    /// `reach`: twice the largest displacement since the last build (pairs whose build-time gap
-    /// is at least this far apart cannot touch and are skipped).
-    fn force_pass(&mut self, dt: f64, reach: f64) {
+    fn force_pass(&mut self, dt: f64) {
         // Take the table out for the pass (moving Vecs allocates nothing), dispatch once.
         let law = std::mem::replace(&mut self.law, LawTable::Hooke { pairs: Vec::new(), walls: Vec::new() });
         match &law {
-            LawTable::Hertz { pairs, walls } => self.force_pass_with(pairs, walls, dt, reach),
-            LawTable::Hooke { pairs, walls } => self.force_pass_with(pairs, walls, dt, reach),
+            LawTable::Hertz { pairs, walls } => self.force_pass_with(pairs, walls, dt),
+            LawTable::Hooke { pairs, walls } => self.force_pass_with(pairs, walls, dt),
         }
         self.law = law;
     }
 
-    fn force_pass_with<K: ContactKernel>(&mut self, table: &[K], wtable: &[K], dt: f64, reach: f64) {
+    fn force_pass_with<K: ContactKernel>(&mut self, table: &[K], wtable: &[K], dt: f64) {
         let ns = self.cfg.species.len();
         let nw = self.walls.len();
         let shifts = neighbor::shift_table(&self.cfg.domain);
@@ -997,14 +953,10 @@ impl Simulation {
         let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
         let pl = &mut self.pairs;
-        let (pa, pb, psh, pgap) = (&pl.a, &pl.b, &pl.shift, &pl.gap);
+        let (pa, pb, psh) = (&pl.a, &pl.b, &pl.shift);
         // One pair: writes its own columns only; returns whether it is in contact.
         let ctx = PassCtx { geo: &self.geo, kin: &self.kin, table, ns, dt };
         let eval = |k: usize, state: &mut u8, hist: &mut Vec3, out: &mut [f64; 6], fnorm: &mut f64| -> bool {
-            if pgap[k] as f64 >= reach {
-                debug_assert!(*state == 0);
-                return false;
-            }
             let (a, b) = (pa[k] as usize, pb[k] as usize);
             let xa = &ctx.geo[a].0;
             let xb = &ctx.geo[b].0;
