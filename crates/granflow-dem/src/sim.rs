@@ -166,6 +166,9 @@ pub struct ContactView {
     pub force: Vec3,
     /// Total normal force magnitude, N.
     pub normal_force: f64,
+    /// Normal contact stiffness at the current overlap, N/m: dFn/dδ = 2E*√(R*δ) for
+    /// Hertz-Mindlin, kn for Hooke (e.g. the K_sum of the servo law, thesis Eq. 3.4).
+    pub normal_stiffness: f64,
     /// The contact reached the Coulomb limit this step.
     pub sliding: bool,
 }
@@ -187,6 +190,8 @@ pub struct WallContactView {
     pub force: Vec3,
     /// Normal force magnitude, N.
     pub normal_force: f64,
+    /// Normal contact stiffness at the current overlap, N/m (as in [`ContactView`]).
+    pub normal_stiffness: f64,
     /// Sliding this step.
     pub sliding: bool,
 }
@@ -1129,15 +1134,20 @@ impl Simulation {
             let b = pl.b[k] as usize;
             let branch = add(sub(p.position[b], p.position[a]), shifts[pl.shift[k] as usize]);
             let s = pl.slot(k);
+            let (ra, rb) = (p.radius[a], p.radius[b]);
+            let overlap = ra + rb - norm2(branch).sqrt();
+            let ns = self.cfg.species.len();
+            let pair = p.species[a] as usize * ns + p.species[b] as usize;
             ContactView {
                 index_a: a,
                 index_b: b,
                 id_a: p.id[a],
                 id_b: p.id[b],
                 branch,
-                overlap: p.radius[a] + p.radius[b] - norm2(branch).sqrt(),
+                overlap,
                 force: s.force,
                 normal_force: s.normal_force,
+                normal_stiffness: self.pair_stiffness(pair, ra * rb / (ra + rb), overlap, false),
                 sliding: s.state & SLIDING != 0,
             }
         })
@@ -1152,17 +1162,33 @@ impl Simulation {
             let w = &self.walls[wl.w[k] as usize];
             let dist = dot(sub(p.position[i], w.point), w.normal);
             let s = &wl.slots[k];
+            let overlap = p.radius[i] - dist;
+            let entry = p.species[i] as usize * self.walls.len() + wl.w[k] as usize;
             WallContactView {
                 index: i,
                 id: p.id[i],
                 wall: wl.w[k] as usize,
                 branch: scale(w.normal, -dist),
-                overlap: p.radius[i] - dist,
+                overlap,
                 force: s.force,
                 normal_force: s.normal_force,
+                normal_stiffness: self.pair_stiffness(entry, p.radius[i], overlap, true),
                 sliding: s.state & SLIDING != 0,
             }
         })
+    }
+
+    fn pair_stiffness(&self, entry: usize, effective_radius: f64, overlap: f64, wall: bool) -> f64 {
+        match &self.law {
+            LawTable::Hertz { pairs, walls } => {
+                let t = if wall { walls } else { pairs };
+                t[entry].normal_stiffness(effective_radius, overlap.max(0.0))
+            }
+            LawTable::Hooke { pairs, walls } => {
+                let t = if wall { walls } else { pairs };
+                t[entry].normal_stiffness(effective_radius, overlap)
+            }
+        }
     }
 
     /// Number of pairs in the Verlet list (contacts and near misses).

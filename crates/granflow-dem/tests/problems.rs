@@ -36,3 +36,29 @@ fn shear_cell_box_is_dense_and_records_layer_loads() {
         assert!(s.abs() < 1e-9 * (1.0 + fb[a].abs() + ft[a].abs()), "axis {a}: {s}");
     }
 }
+
+/// The contact views report the tangent normal stiffness dFn/dδ = (3/2) Fn/δ of a Hertz
+/// contact (elastic, at rest), for sphere pairs and sphere–wall contacts alike.
+#[test]
+fn contact_views_report_the_hertz_tangent_stiffness() {
+    use granflow_dem::{
+        ContactModel, Domain, HertzDamping, Material, Mixing, ParticleSpec, PlaneWall, SimConfig, Simulation,
+    };
+    let domain = Domain { lo: [-1.0; 3], hi: [1.0; 3], periodic: [false; 3] };
+    let mut cfg = SimConfig::new(domain, Material::thesis_table_3_1(), 0.04);
+    cfg.contact = ContactModel::HertzMindlin { damping: HertzDamping::None, mixing: Mixing::Pfc };
+    let mut sim = Simulation::new(cfg).unwrap();
+    sim.add_wall(PlaneWall::new([0.0, -0.0199, 0.0], [0.0, 1.0, 0.0], 0.5)).unwrap();
+    sim.add_particle(ParticleSpec::new([0.0, 0.0, 0.0], 0.02)).unwrap();
+    sim.add_particle(ParticleSpec::new([0.0399, 0.0, 0.0], 0.02)).unwrap();
+    sim.set_time_step(1e-7).unwrap();
+    sim.setup().unwrap();
+    let c: Vec<_> = sim.contacts().collect();
+    let w: Vec<_> = sim.wall_contacts().collect();
+    assert_eq!((c.len(), w.len()), (1, 2));
+    let pair = [c[0].normal_stiffness, c[0].normal_force, c[0].overlap];
+    let walls = w.iter().map(|w| [w.normal_stiffness, w.normal_force, w.overlap]);
+    for [k, f, d] in std::iter::once(pair).chain(walls) {
+        assert!((k / (1.5 * f / d) - 1.0).abs() < 1e-9, "{k} vs {}", 1.5 * f / d);
+    }
+}
