@@ -1,0 +1,1576 @@
+//! The simulation: state, time stepping (velocity Verlet), neighbour-list maintenance, the force
+//! pass and the records (group and wall loads) that controllers read.
+//!
+//! # Step
+//! 1. Half kick and drift of free spheres: v += ½Δt (F/m + g), ω += ½Δt T/I, x += Δt v.
+//!    Prescribed groups move rigidly with their V, Ω; walls translate with their velocity.
+//! 2. Rebuild the neighbour list if any sphere (plus the fastest wall) moved more than half the
+//!    skin since the last build; every `sort_interval` rebuilds re-sort the columns by cell.
+//! 3. Force pass: each pair's force is computed in parallel into its own slot (no shared
+//!    writes), then each particle gathers its slots over a fixed-order CSR. Wall contacts follow
+//!    in fixed order. Results do not depend on the number of threads.
+//! 4. Record the load on every group and wall.
+//! 5. Second half kick of free spheres.
+
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::contact::{ContactKernel, ContactModel, LawTable, PairInput, WallContactSpec};
+use crate::domain::Domain;
+use crate::error::{DemError, check_range};
+use crate::group::{Group, GroupId, Load, Motion};
+use crate::material::Material;
+use crate::neighbor::{self, RawPair};
+use crate::particles::{ParticleSpec, Particles};
+use crate::vec3::{Vec3, add, axpy, cross, dot, norm2, rotate, scale, sub};
+use crate::wall::PlaneWall;
+
+/// State bit: the pair is in contact.
+const IN_CONTACT: u8 = 1;
+/// State bit: the contact slid this step.
+const SLIDING: u8 = 2;
+
+/// (x, y, z, R) of one sphere, aligned so that it never straddles two cache lines.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
+struct Geo([f64; 4]);
+
+/// Eight numbers in exactly one 64-byte cache line.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Line([f64; 8]);
+
+/// Slots keyed by their history key, sorted.
+type KeyedSlots = Vec<(u64, Slot)>;
+
+/// Per-pair slot written by the force pass (one writer per slot).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Slot {
+    /// Contact history (law specific), in `a`'s frame.
+    pub hist: Vec3,
+    /// Force on `a`, N.
+    pub force: Vec3,
+    /// n × Ft, N (torque on a sphere = its radius × this).
+    pub cross: Vec3,
+    /// Total normal force, N.
+    pub normal_force: f64,
+    /// State bits.
+    pub state: u8,
+}
+
+/// The Verlet pair list with its per-pair outputs, as parallel columns so that the force pass
+/// touches only what it needs: pairs out of contact read the geometry and their state byte
+/// only; the gather reads `out` (force on `a` and n × Ft) of pairs in contact.
+#[derive(Clone, Debug, Default)]
+struct PairList {
+    a: Vec<u32>,
+    b: Vec<u32>,
+    shift: Vec<u8>,
+    state: Vec<u8>,
+    hist: Vec<Vec3>,
+    out: Vec<[f64; 6]>,
+    normal_force: Vec<f64>,
+    csr_start: Vec<u32>,
+    csr: Vec<u32>,
+}
+
+impl PairList {
+    fn len(&self) -> usize {
+        self.a.len()
+    }
+
+    fn slot(&self, k: usize) -> Slot {
+        let o = self.out[k];
+        Slot {
+            hist: self.hist[k],
+            force: [o[0], o[1], o[2]],
+            cross: [o[3], o[4], o[5]],
+            normal_force: self.normal_force[k],
+            state: self.state[k],
+        }
+    }
+
+    fn set_slot(&mut self, k: usize, s: &Slot) {
+        self.hist[k] = s.hist;
+        self.out[k] = [s.force[0], s.force[1], s.force[2], s.cross[0], s.cross[1], s.cross[2]];
+        self.normal_force[k] = s.normal_force;
+        self.state[k] = s.state;
+    }
+
+    fn reset_outputs(&mut self, n: usize) {
+        self.state = vec![0; n];
+        self.hist = vec![[0.0; 3]; n];
+        self.out = vec![[0.0; 6]; n];
+        self.normal_force = vec![0.0; n];
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+struct WallList {
+    p: Vec<u32>,
+    w: Vec<u16>,
+    slots: Vec<Slot>,
+}
+
+/// Settings of a simulation that are fixed when it is built.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimConfig {
+    /// The box.
+    pub domain: Domain,
+    /// Material table (species 0, 1, …).
+    pub species: Vec<Material>,
+    /// Contact law.
+    pub contact: ContactModel,
+    /// Gravity g, m/s².
+    pub gravity: Vec3,
+    /// Verlet skin, m (> 0).
+    pub skin: f64,
+    /// Re-sort the columns by cell every this many neighbour rebuilds (0 = never).
+    pub sort_interval: u32,
+}
+
+impl SimConfig {
+    /// A configuration with one species, no gravity, the default Hertz-Mindlin PFC law and a
+    /// skin of 0.1 × `typical_diameter`.
+    pub fn new(domain: Domain, material: Material, typical_diameter: f64) -> Self {
+        Self {
+            domain,
+            species: vec![material],
+            contact: ContactModel::default(),
+            gravity: [0.0; 3],
+            skin: 0.1 * typical_diameter,
+            sort_interval: 20,
+        }
+    }
+}
+
+/// One contact between two spheres, as seen from sphere `a`. For stress tensors
+/// (Σ f ⊗ l / V), coordination numbers and sliding fractions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactView {
+    /// Current index of `a` in the particle columns.
+    pub index_a: usize,
+    /// Current index of `b`.
+    pub index_b: usize,
+    /// Stable id of `a`.
+    pub id_a: u32,
+    /// Stable id of `b`.
+    pub id_b: u32,
+    /// Branch vector from the centre of `a` to the (periodic image of the) centre of `b`, m.
+    pub branch: Vec3,
+    /// Overlap δ, m.
+    pub overlap: f64,
+    /// Force on `a` exerted by `b`, N (the force on `b` is its negative).
+    pub force: Vec3,
+    /// Total normal force magnitude, N.
+    pub normal_force: f64,
+    /// Normal contact stiffness at the current overlap, N/m: dFn/dδ = 2E*√(R*δ) for
+    /// Hertz-Mindlin, kn for Hooke (e.g. the K_sum of the servo law, thesis Eq. 3.4).
+    pub normal_stiffness: f64,
+    /// The contact reached the Coulomb limit this step.
+    pub sliding: bool,
+}
+
+/// One sphere–wall contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallContactView {
+    /// Current index of the sphere.
+    pub index: usize,
+    /// Stable id of the sphere.
+    pub id: u32,
+    /// Wall index.
+    pub wall: usize,
+    /// From the sphere centre to the contact point on the plane, m.
+    pub branch: Vec3,
+    /// Overlap δ = R − distance, m.
+    pub overlap: f64,
+    /// Force on the sphere, N.
+    pub force: Vec3,
+    /// Normal force magnitude, N.
+    pub normal_force: f64,
+    /// Normal contact stiffness at the current overlap, N/m (as in [`ContactView`]).
+    pub normal_stiffness: f64,
+    /// Sliding this step.
+    pub sliding: bool,
+}
+
+/// Kinetic and contact summary of the current state.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Thermo {
+    /// Step counter.
+    pub step: u64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Translational kinetic energy of free spheres, J.
+    pub kinetic_energy: f64,
+    /// Rotational kinetic energy of free spheres, J.
+    pub rotational_energy: f64,
+    /// Sphere–sphere contacts.
+    pub contacts: usize,
+    /// Sliding sphere–sphere contacts.
+    pub sliding_contacts: usize,
+    /// Sphere–wall contacts.
+    pub wall_contacts: usize,
+    /// Largest overlap / (2 R̄) of any contact (a resolution check; well below 0.01 is typical).
+    pub max_relative_overlap: f64,
+}
+
+/// A DEM simulation of spheres.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    cfg: SimConfig,
+    law: LawTable,
+    /// Sphere columns. Read freely; change positions/velocities only between steps (the engine
+    /// notices moved particles through the skin check).
+    pub particles: Particles,
+    walls: Vec<PlaneWall>,
+    wall_loads: Vec<Load>,
+    groups: Vec<Group>,
+    group_members: Vec<Vec<u32>>,
+    free: Vec<bool>,
+    eff_inv_mass: Vec<f64>,
+    dt: f64,
+    time: f64,
+    step: u64,
+    next_id: u32,
+    rebuilds: u64,
+    rebuilds_since_sort: u32,
+    ref_positions: Vec<Vec3>,
+    wall_ref_points: Vec<Vec3>,
+    pairs: PairList,
+    wall_pairs: WallList,
+    list_valid: bool,
+    forces_valid: bool,
+    id_index: Vec<u32>,
+    /// Hot copies for the force pass, written where the columns change (drift, prescribed
+    /// motion, rebuild): (x, y, z, R) and (vx, vy, vz, ωx, ωy, ωz, 1/m_eff, species).
+    geo: Vec<Geo>,
+    kin: Vec<Line>,
+    /// Reused accumulator of the one-thread force scatter (force, n × Ft).
+    scratch: Vec<Line>,
+    /// Random stream owned by the simulation (for controllers and insertions during a run);
+    /// saved in checkpoints.
+    pub rng: Xoshiro256PlusPlus,
+}
+
+impl Simulation {
+    /// Builds an empty simulation. Group 0 (`"free"`, [`Motion::Free`]) exists from the start.
+    pub fn new(cfg: SimConfig) -> Result<Self, DemError> {
+        cfg.domain.validate()?;
+        if cfg.species.is_empty() {
+            return Err(DemError::InvalidSetup("at least one material (species) is required".into()));
+        }
+        for (k, m) in cfg.species.iter().enumerate() {
+            m.validate(&format!("species[{k}]"))?;
+        }
+        check_range("skin", cfg.skin, 0.0, f64::INFINITY, true, true)?;
+        for k in 0..3 {
+            check_range(
+                &format!("gravity[{k}]"),
+                cfg.gravity[k],
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                true,
+                true,
+            )?;
+        }
+        let law = LawTable::build(&cfg.contact, &cfg.species, &[])?;
+        Ok(Self {
+            cfg,
+            law,
+            particles: Particles::default(),
+            walls: Vec::new(),
+            wall_loads: Vec::new(),
+            groups: vec![Group {
+                name: "free".into(),
+                motion: Motion::Free,
+                velocity: [0.0; 3],
+                angular_velocity: [0.0; 3],
+                center: [0.0; 3],
+                force: [0.0; 3],
+                torque: [0.0; 3],
+            }],
+            group_members: vec![Vec::new()],
+            free: Vec::new(),
+            eff_inv_mass: Vec::new(),
+            dt: 0.0,
+            time: 0.0,
+            step: 0,
+            next_id: 1,
+            rebuilds: 0,
+            rebuilds_since_sort: 0,
+            ref_positions: Vec::new(),
+            wall_ref_points: Vec::new(),
+            pairs: PairList::default(),
+            wall_pairs: WallList::default(),
+            list_valid: false,
+            forces_valid: false,
+            id_index: Vec::new(),
+            geo: Vec::new(),
+            kin: Vec::new(),
+            scratch: Vec::new(),
+            rng: Xoshiro256PlusPlus::seed_from_u64(0),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+
+    /// Adds a motion group and returns its id. Prescribed groups start at rest with the given centre.
+    pub fn add_group(&mut self, name: &str, motion: Motion, center: Vec3) -> GroupId {
+        self.groups.push(Group {
+            name: name.to_string(),
+            motion,
+            velocity: [0.0; 3],
+            angular_velocity: [0.0; 3],
+            center,
+            force: [0.0; 3],
+            torque: [0.0; 3],
+        });
+        self.group_members.push(Vec::new());
+        (self.groups.len() - 1) as GroupId
+    }
+
+    /// The groups (with their last recorded loads).
+    pub fn groups(&self) -> &[Group] {
+        &self.groups
+    }
+
+    /// Sets the rigid velocity of a prescribed group for the coming steps (a controller calls
+    /// this before each step). Errors for unknown or free groups.
+    pub fn set_group_velocity(
+        &mut self,
+        group: GroupId,
+        velocity: Vec3,
+        angular_velocity: Vec3,
+    ) -> Result<(), DemError> {
+        let g = self
+            .groups
+            .get_mut(group as usize)
+            .ok_or_else(|| DemError::InvalidSetup(format!("no group {group}")))?;
+        if g.motion != Motion::Prescribed {
+            return Err(DemError::InvalidSetup(format!("group {group} ({}) is not prescribed", g.name)));
+        }
+        g.velocity = velocity;
+        g.angular_velocity = angular_velocity;
+        Ok(())
+    }
+
+    /// Total contact force and torque (about its centre) on a group at the last force pass.
+    pub fn group_load(&self, group: GroupId) -> Load {
+        let g = &self.groups[group as usize];
+        Load { force: g.force, torque: g.torque }
+    }
+
+    /// Indices of a group's spheres (valid until the next step).
+    pub fn group_members(&self, group: GroupId) -> &[u32] {
+        &self.group_members[group as usize]
+    }
+
+    /// Adds an infinite plane wall; returns its index.
+    pub fn add_wall(&mut self, mut wall: PlaneWall) -> Result<usize, DemError> {
+        let l = norm2(wall.normal).sqrt();
+        if l.is_nan() || l <= 0.0 || !l.is_finite() {
+            return Err(DemError::InvalidSetup("wall.normal must be a non-zero finite vector".into()));
+        }
+        check_range("wall.friction", wall.friction, 0.0, f64::INFINITY, false, true)?;
+        wall.normal = scale(wall.normal, 1.0 / l);
+        self.walls.push(wall);
+        self.wall_loads.push(Load::default());
+        self.rebuild_law()?;
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(self.walls.len() - 1)
+    }
+
+    /// The walls.
+    pub fn walls(&self) -> &[PlaneWall] {
+        &self.walls
+    }
+
+    /// Sets a wall's translation velocity.
+    pub fn set_wall_velocity(&mut self, wall: usize, velocity: Vec3) {
+        self.walls[wall].velocity = velocity;
+    }
+
+    /// Force (and torque about the wall point) that the spheres exerted on a wall at the last pass.
+    pub fn wall_load(&self, wall: usize) -> Load {
+        self.wall_loads[wall]
+    }
+
+    fn rebuild_law(&mut self) -> Result<(), DemError> {
+        let specs: Vec<WallContactSpec> = self
+            .walls
+            .iter()
+            .map(|w| WallContactSpec { material: w.material, friction: w.friction })
+            .collect();
+        self.law = LawTable::build(&self.cfg.contact, &self.cfg.species, &specs)?;
+        Ok(())
+    }
+
+    /// Adds a sphere; returns its current index. Errors name the bad field.
+    pub fn add_particle(&mut self, s: ParticleSpec) -> Result<usize, DemError> {
+        check_range("particle.radius", s.radius, 0.0, f64::INFINITY, true, true)?;
+        for k in 0..3 {
+            check_range("particle.position", s.position[k], f64::NEG_INFINITY, f64::INFINITY, true, true)?;
+            check_range("particle.velocity", s.velocity[k], f64::NEG_INFINITY, f64::INFINITY, true, true)?;
+            check_range("particle.spin", s.spin[k], f64::NEG_INFINITY, f64::INFINITY, true, true)?;
+        }
+        let sp = self.cfg.species.get(s.species as usize).ok_or_else(|| {
+            DemError::InvalidSetup(format!("particle.species = {} does not exist", s.species))
+        })?;
+        if s.group as usize >= self.groups.len() {
+            return Err(DemError::InvalidSetup(format!("particle.group = {} does not exist", s.group)));
+        }
+        let rho = s.density.unwrap_or(sp.density);
+        check_range("particle.density", rho, 0.0, f64::INFINITY, true, true)?;
+        let id = match s.id {
+            Some(id) => id,
+            None => self.next_id,
+        };
+        if id as usize >= self.id_index.len() {
+            self.id_index.resize(id as usize + 1, u32::MAX);
+        }
+        if self.id_index[id as usize] != u32::MAX {
+            return Err(DemError::InvalidSetup(format!("particle.id = {id} is used twice")));
+        }
+        self.next_id = self.next_id.max(id + 1);
+        let mass = rho * 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3);
+        let p = &mut self.particles;
+        let k = p.len();
+        p.id.push(id);
+        p.body.push(id);
+        p.group.push(s.group);
+        p.species.push(s.species);
+        p.radius.push(s.radius);
+        p.mass.push(mass);
+        p.inv_mass.push(1.0 / mass);
+        p.inv_inertia.push(1.0 / (0.4 * mass * s.radius * s.radius));
+        p.position.push(s.position);
+        p.velocity.push(s.velocity);
+        p.spin.push(s.spin);
+        p.force.push([0.0; 3]);
+        p.torque.push([0.0; 3]);
+        self.id_index[id as usize] = k as u32;
+        let free = self.groups[s.group as usize].motion == Motion::Free;
+        self.free.push(free);
+        self.eff_inv_mass.push(if free { 1.0 / mass } else { 0.0 });
+        self.group_members[s.group as usize].push(k as u32);
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(k)
+    }
+
+    /// Changes the radius of sphere `index` (mass and inertia follow at its current density),
+    /// e.g. to grow a loose random packing into a dense one as PFC3D's `ini rad mult` does.
+    pub fn set_radius(&mut self, index: usize, radius: f64) -> Result<(), DemError> {
+        check_range("particle.radius", radius, 0.0, f64::INFINITY, true, true)?;
+        let p = &mut self.particles;
+        let old = p.radius[index];
+        let mass = p.mass[index] * (radius / old).powi(3);
+        p.radius[index] = radius;
+        p.mass[index] = mass;
+        p.inv_mass[index] = 1.0 / mass;
+        p.inv_inertia[index] = 1.0 / (0.4 * mass * radius * radius);
+        if self.free[index] {
+            self.eff_inv_mass[index] = 1.0 / mass;
+        }
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(())
+    }
+
+    /// Current index of the sphere with stable id `id`.
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        self.id_index.get(id as usize).copied().filter(|&k| k != u32::MAX).map(|k| k as usize)
+    }
+
+    /// Moves a sphere into another group.
+    pub fn set_particle_group(&mut self, index: usize, group: GroupId) -> Result<(), DemError> {
+        if group as usize >= self.groups.len() {
+            return Err(DemError::InvalidSetup(format!("group {group} does not exist")));
+        }
+        self.particles.group[index] = group;
+        self.refresh_group_tables();
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(())
+    }
+
+    fn refresh_group_tables(&mut self) {
+        let p = &self.particles;
+        self.free = p.group.iter().map(|&g| self.groups[g as usize].motion == Motion::Free).collect();
+        self.eff_inv_mass =
+            p.inv_mass.iter().zip(&self.free).map(|(&im, &f)| if f { im } else { 0.0 }).collect();
+        for m in &mut self.group_members {
+            m.clear();
+        }
+        for (k, &g) in p.group.iter().enumerate() {
+            self.group_members[g as usize].push(k as u32);
+        }
+        for (k, &id) in p.id.iter().enumerate() {
+            self.id_index[id as usize] = k as u32;
+        }
+    }
+
+    /// Time step Δt, s.
+    pub fn time_step(&self) -> f64 {
+        self.dt
+    }
+
+    /// Sets the time step Δt (s, > 0).
+    pub fn set_time_step(&mut self, dt: f64) -> Result<(), DemError> {
+        check_range("time_step", dt, 0.0, f64::INFINITY, true, true)?;
+        self.dt = dt;
+        Ok(())
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Neighbour-list rebuilds so far.
+    pub fn rebuild_count(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// Critical time step: for Hertz-Mindlin the Rayleigh step min πR√(ρ/G)/(0.1631ν + 0.8766)
+    /// (Li et al. 2005, Powder Technol.; the usual DEM estimate), for Hooke the collision time
+    /// π/√(kn/m_min) (the free spring period's half). Multiply by a safety factor (App. A.1: 0.25).
+    pub fn critical_time_step(&self) -> f64 {
+        let p = &self.particles;
+        match &self.cfg.contact {
+            ContactModel::HertzMindlin { .. } => {
+                let mut t = f64::INFINITY;
+                for k in 0..p.len() {
+                    let m = &self.cfg.species[p.species[k] as usize];
+                    let rho = p.mass[k] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3));
+                    let tr = std::f64::consts::PI * p.radius[k] * (rho / m.shear_modulus()).sqrt()
+                        / (0.1631 * m.poisson_ratio + 0.8766);
+                    t = t.min(tr);
+                }
+                t
+            }
+            ContactModel::Hooke(h) => {
+                let mmin = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+                std::f64::consts::PI * (mmin / h.kn).sqrt()
+            }
+        }
+    }
+
+    /// Sets Δt = `safety_factor` × [`Simulation::critical_time_step`].
+    pub fn set_time_step_from_safety_factor(&mut self, safety_factor: f64) -> Result<f64, DemError> {
+        check_range("safety_factor", safety_factor, 0.0, 1.0, true, false)?;
+        if self.particles.is_empty() {
+            return Err(DemError::InvalidSetup("the critical time step needs particles".into()));
+        }
+        let dt = safety_factor * self.critical_time_step();
+        self.set_time_step(dt)?;
+        Ok(dt)
+    }
+
+    /// Advances `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<(), DemError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Advances one step (see the module documentation for the order of operations).
+    pub fn step(&mut self) -> Result<(), DemError> {
+        if self.dt.is_nan() || self.dt <= 0.0 {
+            return Err(DemError::InvalidSetup("time_step must be set (> 0) before stepping".into()));
+        }
+        if !self.forces_valid {
+            self.setup()?;
+        }
+        let dt = self.dt;
+        let h = 0.5 * dt;
+        let g = self.cfg.gravity;
+        // Half kick + drift, fused with the largest displacement since the last list build.
+        let disp2 = if rayon::current_num_threads() == 1 {
+            // The same arithmetic as the parallel branch, as a plain loop (no splitting overhead).
+            let p = &mut self.particles;
+            let refs = &self.ref_positions;
+            let valid = self.list_valid && refs.len() == p.len();
+            let mut dmax = 0.0f64;
+            // Ten columns indexed together (refs may be empty): an index loop is the clear form.
+            #[allow(clippy::needless_range_loop)]
+            for k in 0..p.len() {
+                if !self.free[k] {
+                    continue;
+                }
+                let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
+                half_kick(&mut p.velocity[k], &mut p.spin[k], f, t, im, ii, h, g);
+                let (v, w) = (p.velocity[k], p.spin[k]);
+                let x = &mut p.position[k];
+                *x = axpy(*x, dt, v);
+                let ge = &mut self.geo[k].0;
+                ge[0] = x[0];
+                ge[1] = x[1];
+                ge[2] = x[2];
+                let ki = &mut self.kin[k].0;
+                ki[..3].copy_from_slice(&v);
+                ki[3..6].copy_from_slice(&w);
+                dmax = dmax.max(if valid { norm2(sub(*x, refs[k])) } else { f64::INFINITY });
+            }
+            dmax
+        } else {
+            let p = &mut self.particles;
+            let free = &self.free;
+            let refs = &self.ref_positions;
+            let valid = self.list_valid && refs.len() == p.len();
+            p.velocity
+                .par_iter_mut()
+                .zip(p.position.par_iter_mut())
+                .zip(p.spin.par_iter_mut())
+                .zip(p.force.par_iter())
+                .zip(p.torque.par_iter())
+                .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
+                .zip(free.par_iter())
+                .zip(self.geo.par_iter_mut().zip(self.kin.par_iter_mut()))
+                .enumerate()
+                .with_min_len(1024)
+                .map(|(k, (((((((v, x), w), f), t), (im, ii)), fr), (ge, ki)))| {
+                    if *fr {
+                        half_kick(v, w, *f, *t, *im, *ii, h, g);
+                        *x = axpy(*x, dt, *v);
+                        ge.0[0] = x[0];
+                        ge.0[1] = x[1];
+                        ge.0[2] = x[2];
+                        ki.0[..3].copy_from_slice(v);
+                        ki.0[3..6].copy_from_slice(w);
+                        if valid { norm2(sub(*x, refs[k])) } else { f64::INFINITY }
+                    } else {
+                        0.0
+                    }
+                })
+                .reduce(|| 0.0, f64::max)
+        };
+        self.move_prescribed(dt);
+        for w in &mut self.walls {
+            w.point = axpy(w.point, dt, w.velocity);
+        }
+        if self.needs_rebuild(self.max_displacement(disp2).sqrt()) {
+            self.rebuild(true);
+            self.pack_all();
+        }
+        self.force_pass(dt);
+        self.record_loads();
+        if rayon::current_num_threads() == 1 {
+            let p = &mut self.particles;
+            for k in 0..p.len() {
+                if !self.free[k] {
+                    continue;
+                }
+                let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
+                half_kick(&mut p.velocity[k], &mut p.spin[k], f, t, im, ii, h, g);
+            }
+        } else {
+            let p = &mut self.particles;
+            let free = &self.free;
+            p.velocity
+                .par_iter_mut()
+                .zip(p.spin.par_iter_mut())
+                .zip(p.force.par_iter())
+                .zip(p.torque.par_iter())
+                .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
+                .zip(free.par_iter())
+                .for_each(|(((((v, w), f), t), (im, ii)), fr)| {
+                    if *fr {
+                        half_kick(v, w, *f, *t, *im, *ii, h, g);
+                    }
+                });
+        }
+        self.time += dt;
+        self.step += 1;
+        Ok(())
+    }
+
+    /// Builds the lists and computes the forces of the current state (without history
+    /// increments), as LAMMPS's `setup` does. Called automatically by the first step; does
+    /// nothing when the forces are already known (after a step, or in a restored checkpoint,
+    /// which must continue exactly as saved).
+    pub fn setup(&mut self) -> Result<(), DemError> {
+        if self.forces_valid && self.list_valid {
+            return Ok(());
+        }
+        self.check_box()?;
+        if !self.list_valid {
+            // A restored checkpoint arrives with a valid list, so sorting here never reorders
+            // a restored run.
+            self.rebuild(true);
+        }
+        self.pack_all();
+        self.force_pass(0.0);
+        self.record_loads();
+        self.forces_valid = true;
+        Ok(())
+    }
+
+    fn check_box(&self) -> Result<(), DemError> {
+        let rmax = self.particles.radius.iter().cloned().fold(0.0, f64::max);
+        let cut = 2.0 * rmax + self.cfg.skin;
+        let l = self.cfg.domain.lengths();
+        for (k, &lk) in l.iter().enumerate() {
+            if self.cfg.domain.periodic[k] && lk < 2.0 * cut {
+                return Err(DemError::InvalidSetup(format!(
+                    "periodic box length along axis {k} = {} m is shorter than twice the cut-off 2(2 R_max + skin) = {} m",
+                    lk,
+                    2.0 * cut
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn move_prescribed(&mut self, dt: f64) {
+        let domain = self.cfg.domain;
+        for (gi, g) in self.groups.iter_mut().enumerate() {
+            if g.motion != Motion::Prescribed {
+                continue;
+            }
+            let v = g.velocity;
+            let om = g.angular_velocity;
+            if norm2(v) == 0.0
+                && norm2(om) == 0.0
+                && self.group_members[gi].iter().all(|&k| {
+                    let k = k as usize;
+                    self.particles.velocity[k] == [0.0; 3] && self.particles.spin[k] == [0.0; 3]
+                })
+            {
+                // At rest and already at rest: nothing moves, the hot copies are current.
+                continue;
+            }
+            let rotating = norm2(om) > 0.0;
+            let c_old = g.center;
+            g.center = axpy(g.center, dt, v);
+            let p = &mut self.particles;
+            for &k in &self.group_members[gi] {
+                let k = k as usize;
+                if rotating {
+                    let arm = domain.minimum_image(sub(p.position[k], c_old));
+                    let arm_new = rotate(arm, scale(om, dt));
+                    p.position[k] = add(p.position[k], add(sub(arm_new, arm), scale(v, dt)));
+                    p.velocity[k] = add(v, cross(om, arm_new));
+                } else {
+                    p.position[k] = axpy(p.position[k], dt, v);
+                    p.velocity[k] = v;
+                }
+                p.spin[k] = om;
+                let x = p.position[k];
+                let u = p.velocity[k];
+                self.geo[k] = Geo([x[0], x[1], x[2], p.radius[k]]);
+                self.kin[k] = Line([u[0], u[1], u[2], om[0], om[1], om[2], 0.0, p.species[k] as f64]);
+            }
+        }
+    }
+
+    /// Refreshes the hot copies of every sphere.
+    fn pack_all(&mut self) {
+        let p = &self.particles;
+        self.geo = (0..p.len())
+            .map(|k| {
+                let x = p.position[k];
+                Geo([x[0], x[1], x[2], p.radius[k]])
+            })
+            .collect();
+        self.kin = (0..p.len())
+            .map(|k| {
+                let (v, w) = (p.velocity[k], p.spin[k]);
+                Line([v[0], v[1], v[2], w[0], w[1], w[2], self.eff_inv_mass[k], p.species[k] as f64])
+            })
+            .collect();
+    }
+
+    /// Largest squared displacement of any sphere since the last build, given that of the free
+    /// ones (prescribed spheres, usually few, are checked here).
+    fn max_displacement(&self, free_disp2: f64) -> f64 {
+        if !self.list_valid || self.ref_positions.len() != self.particles.len() {
+            return f64::INFINITY;
+        }
+        let p = &self.particles;
+        let mut d2 = free_disp2;
+        for (gi, g) in self.groups.iter().enumerate() {
+            if g.motion == Motion::Prescribed && (norm2(g.velocity) > 0.0 || norm2(g.angular_velocity) > 0.0)
+            {
+                for &k in &self.group_members[gi] {
+                    let k = k as usize;
+                    d2 = d2.max(norm2(sub(p.position[k], self.ref_positions[k])));
+                }
+            }
+        }
+        d2
+    }
+
+    /// Rebuild when any sphere moved by `disp` ≥ half the skin (less the fastest wall's travel).
+    fn needs_rebuild(&self, disp: f64) -> bool {
+        if !self.list_valid {
+            return true;
+        }
+        let half = 0.5 * self.cfg.skin;
+        let wmax = self
+            .walls
+            .iter()
+            .zip(&self.wall_ref_points)
+            .map(|(w, r)| norm2(sub(w.point, *r)).sqrt())
+            .fold(0.0, f64::max);
+        wmax >= half || disp > half - wmax
+    }
+
+    /// Wraps, optionally re-sorts, and rebuilds the pair and wall lists, carrying the history.
+    fn rebuild(&mut self, allow_sort: bool) {
+        let domain = self.cfg.domain;
+        self.particles.position.par_iter_mut().for_each(|x| *x = domain.wrap(*x));
+        // Contact history of the old list, taken before any re-sort changes the indices.
+        let mut old = self.take_history();
+        if allow_sort && self.cfg.sort_interval > 0 {
+            self.rebuilds_since_sort += 1;
+            // Sort at the very first build too: input files often list spheres in no spatial order.
+            if self.rebuilds_since_sort >= self.cfg.sort_interval || self.rebuilds == 0 {
+                self.rebuilds_since_sort = 0;
+                let order = self.spatial_sort();
+                old.0.renumber(&order);
+            }
+        }
+        let positions = self.particles.position.clone();
+        self.build_lists(&positions);
+        self.apply_history(&old.0, &old.1);
+        self.ref_positions = positions;
+        self.wall_ref_points = self.walls.iter().map(|w| w.point).collect();
+        self.list_valid = true;
+        self.rebuilds += 1;
+    }
+
+    /// Re-sorts the columns along a Morton curve; returns `order` (new index k held old index
+    /// `order[k]`).
+    fn spatial_sort(&mut self) -> Vec<u32> {
+        let rmax = self.particles.radius.iter().cloned().fold(0.0, f64::max);
+        let grid =
+            neighbor::CellGrid::new(&self.cfg.domain, &self.particles.position, 2.0 * rmax + self.cfg.skin);
+        let keys: Vec<u64> = self.particles.position.iter().map(|x| grid.morton_key(x)).collect();
+        let mut order: Vec<u32> = (0..keys.len() as u32).collect();
+        order.sort_by_key(|&k| keys[k as usize]); // stable: ties keep index order
+        self.particles.permute(&order);
+        self.refresh_group_tables();
+        order
+    }
+
+    /// The live contacts of the current lists: pairs per particle index, walls keyed by
+    /// (sphere id, wall index), sorted.
+    fn take_history(&self) -> (OldContacts, KeyedSlots) {
+        let ids = &self.particles.id;
+        let pl = &self.pairs;
+        let live: Vec<(u32, u32, Slot)> = (0..pl.len())
+            .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.hist[k] != [0.0; 3])
+            .map(|k| (pl.a[k], pl.b[k], pl.slot(k)))
+            .collect();
+        let ph = OldContacts::new(self.particles.len(), live);
+        let mut wh: Vec<(u64, Slot)> = self
+            .wall_pairs
+            .p
+            .iter()
+            .zip(&self.wall_pairs.w)
+            .zip(&self.wall_pairs.slots)
+            .filter(|(_, s)| s.state & IN_CONTACT != 0 || s.hist != [0.0; 3])
+            .map(|((&p, &w), s)| (pair_key(ids[p as usize], w as u32), *s))
+            .collect();
+        wh.sort_unstable_by_key(|e| e.0);
+        (ph, wh)
+    }
+
+    fn apply_history(&mut self, ph: &OldContacts, wh: &[(u64, Slot)]) {
+        let ids = &self.particles.id;
+        if !ph.is_empty() {
+            let pl = &mut self.pairs;
+            for k in 0..pl.a.len() {
+                let (a, b) = (pl.a[k], pl.b[k]);
+                if let Some(s) = ph.find(a, b) {
+                    pl.set_slot(k, &s);
+                }
+            }
+        }
+        for k in 0..self.wall_pairs.p.len() {
+            let key = pair_key(ids[self.wall_pairs.p[k] as usize], self.wall_pairs.w[k] as u32);
+            if let Ok(pos) = wh.binary_search_by_key(&key, |e| e.0) {
+                self.wall_pairs.slots[k] = wh[pos].1;
+            }
+        }
+    }
+
+    fn build_lists(&mut self, positions: &[Vec3]) {
+        let p = &self.particles;
+        let raw: Vec<RawPair> =
+            neighbor::find_pairs(&self.cfg.domain, positions, &p.radius, &self.free, self.cfg.skin);
+        let pl = &mut self.pairs;
+        pl.a = raw.iter().map(|r| r.a).collect();
+        pl.b = raw.iter().map(|r| r.b).collect();
+        pl.shift = raw.iter().map(|r| r.shift).collect();
+        pl.reset_outputs(raw.len());
+        let (s, e) = neighbor::build_csr(p.len(), &pl.a, &pl.b);
+        pl.csr_start = s;
+        pl.csr = e;
+        // Wall candidates: centre within R + skin of the plane (particle order, then wall order).
+        let wl = &mut self.wall_pairs;
+        wl.p.clear();
+        wl.w.clear();
+        for (k, x) in positions.iter().enumerate() {
+            if !self.free[k] {
+                continue;
+            }
+            for (wi, w) in self.walls.iter().enumerate() {
+                let d = dot(sub(*x, w.point), w.normal);
+                if d < p.radius[k] + self.cfg.skin {
+                    wl.p.push(k as u32);
+                    wl.w.push(wi as u16);
+                }
+            }
+        }
+        wl.slots = vec![Slot::default(); wl.p.len()];
+    }
+
+    fn force_pass(&mut self, dt: f64) {
+        // Take the table out for the pass (moving Vecs allocates nothing), dispatch once.
+        let law = std::mem::replace(&mut self.law, LawTable::Hooke { pairs: Vec::new(), walls: Vec::new() });
+        match &law {
+            LawTable::Hertz { pairs, walls } => self.force_pass_with(pairs, walls, dt),
+            LawTable::Hooke { pairs, walls } => self.force_pass_with(pairs, walls, dt),
+        }
+        self.law = law;
+    }
+
+    fn force_pass_with<K: ContactKernel>(&mut self, table: &[K], wtable: &[K], dt: f64) {
+        let ns = self.cfg.species.len();
+        let nw = self.walls.len();
+        let shifts = neighbor::shift_table(&self.cfg.domain);
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        let p = &self.particles;
+        let pl = &mut self.pairs;
+        let (pa, pb, psh) = (&pl.a, &pl.b, &pl.shift);
+        // One pair: writes its own columns only; returns whether it is in contact.
+        let ctx = PassCtx { geo: &self.geo, kin: &self.kin, table, ns, dt };
+        let eval = |k: usize, state: &mut u8, hist: &mut Vec3, out: &mut [f64; 6], fnorm: &mut f64| -> bool {
+            let (a, b) = (pa[k] as usize, pb[k] as usize);
+            let xa = &ctx.geo[a].0;
+            let xb = &ctx.geo[b].0;
+            let sh = &shifts[psh[k] as usize];
+            let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
+            let rsum = xa[3] + xb[3];
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if r2 >= rsum * rsum {
+                if *state != 0 {
+                    *state = 0;
+                    *hist = [0.0; 3];
+                    *out = [0.0; 6];
+                    *fnorm = 0.0;
+                }
+                return false;
+            }
+            ctx.contact(a, b, d, r2, state, hist, out, fnorm);
+            true
+        };
+        let radius = &p.radius;
+        if rayon::current_num_threads() == 1 {
+            // One thread: evaluate and scatter in pair order. Each particle receives its
+            // contributions in increasing pair index, exactly the order of the CSR gather below,
+            // so both paths give bit-identical sums.
+            // Force and n × Ft sums side by side: one cache line per particle.
+            let acc = &mut self.scratch;
+            acc.clear();
+            acc.resize(force.len(), Line::default());
+            const AHEAD: usize = 12;
+            for k in 0..pa.len() {
+                if let Some(&bn) = pb.get(k + AHEAD) {
+                    // The partner of a pair a few iterations ahead: its data arrive while this
+                    // pair is computed (the pass is bound by the latency of these loads).
+                    let bn = bn as usize;
+                    prefetch(&ctx.geo[bn]);
+                    prefetch(&ctx.kin[bn]);
+                    prefetch(&acc[bn]);
+                }
+                if eval(k, &mut pl.state[k], &mut pl.hist[k], &mut pl.out[k], &mut pl.normal_force[k]) {
+                    let o = &pl.out[k];
+                    let (a, b) = (pa[k] as usize, pb[k] as usize);
+                    let fa = &mut acc[a].0;
+                    for c in 0..3 {
+                        fa[c] += o[c];
+                        fa[c + 3] += o[c + 3];
+                    }
+                    let fb = &mut acc[b].0;
+                    for c in 0..3 {
+                        fb[c] -= o[c];
+                        fb[c + 3] += o[c + 3];
+                    }
+                }
+            }
+            for (((f, t), Line(a)), &r) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()).zip(radius)
+            {
+                *f = [a[0], a[1], a[2]];
+                *t = scale([a[3], a[4], a[5]], r);
+            }
+        } else {
+            pl.state
+                .par_iter_mut()
+                .zip(pl.hist.par_iter_mut())
+                .zip(pl.out.par_iter_mut())
+                .zip(pl.normal_force.par_iter_mut())
+                .with_min_len(2048)
+                .enumerate()
+                .for_each(|(k, (((st, h), o), f))| {
+                    if let Some(&bn) = pb.get(k + 12) {
+                        prefetch(&ctx.geo[bn as usize]);
+                        prefetch(&ctx.kin[bn as usize]);
+                    }
+                    eval(k, st, h, o, f);
+                });
+            // Gather over the fixed-order CSR.
+            let (states, outs) = (&pl.state, &pl.out);
+            let (cs, ce) = (&pl.csr_start, &pl.csr);
+            force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(1024).for_each(
+                |(i, (f, t))| {
+                    let mut fs = [0.0; 3];
+                    let mut ts = [0.0; 3];
+                    for &e in &ce[cs[i] as usize..cs[i + 1] as usize] {
+                        let k = (e & 0x7fff_ffff) as usize;
+                        if states[k] == 0 {
+                            continue;
+                        }
+                        let o = &outs[k];
+                        if e & (1 << 31) == 0 {
+                            fs = [fs[0] + o[0], fs[1] + o[1], fs[2] + o[2]];
+                        } else {
+                            fs = [fs[0] - o[0], fs[1] - o[1], fs[2] - o[2]];
+                        }
+                        ts = [ts[0] + o[3], ts[1] + o[4], ts[2] + o[5]];
+                    }
+                    *f = fs;
+                    *t = scale(ts, radius[i]);
+                },
+            );
+        }
+        // Wall contacts, in fixed order.
+        let wl = &mut self.wall_pairs;
+        for load in &mut self.wall_loads {
+            *load = Load::default();
+        }
+        for k in 0..wl.p.len() {
+            let i = wl.p[k] as usize;
+            let w = &self.walls[wl.w[k] as usize];
+            let x = self.particles.position[i];
+            let dist = dot(sub(x, w.point), w.normal);
+            let ri = self.particles.radius[i];
+            let slot = &mut wl.slots[k];
+            if dist >= ri {
+                *slot = Slot::default();
+                continue;
+            }
+            let n = scale(w.normal, -1.0);
+            let om = self.particles.spin[i];
+            let vrel = sub(add(self.particles.velocity[i], cross(scale(om, ri), n)), w.velocity);
+            let inp = PairInput {
+                normal: n,
+                overlap: ri - dist,
+                relative_velocity: vrel,
+                effective_radius: ri,
+                effective_mass: self.particles.mass[i],
+            };
+            let c = &wtable[self.particles.species[i] as usize * nw + wl.w[k] as usize];
+            let out = c.evaluate(&inp, &mut slot.hist, dt);
+            slot.force = out.force;
+            slot.cross = cross(n, out.tangential);
+            slot.normal_force = out.normal_force;
+            slot.state = IN_CONTACT | if out.sliding { SLIDING } else { 0 };
+            force[i] = add(force[i], out.force);
+            torque[i] = axpy(torque[i], ri, slot.cross);
+            let wlk = &mut self.wall_loads[wl.w[k] as usize];
+            wlk.force = sub(wlk.force, out.force);
+            // Torque about the wall point of the reaction at the contact point.
+            let cp = axpy(x, dist, n);
+            let arm = self.cfg.domain.minimum_image(sub(cp, w.point));
+            wlk.torque = sub(wlk.torque, cross(arm, out.force));
+        }
+        self.particles.force = force;
+        self.particles.torque = torque;
+    }
+
+    fn record_loads(&mut self) {
+        let p = &self.particles;
+        for (gi, g) in self.groups.iter_mut().enumerate() {
+            if g.motion == Motion::Free && gi == 0 {
+                continue;
+            }
+            let mut f = [0.0; 3];
+            let mut t = [0.0; 3];
+            for &k in &self.group_members[gi] {
+                let k = k as usize;
+                f = add(f, p.force[k]);
+                let arm = self.cfg.domain.minimum_image(sub(p.position[k], g.center));
+                t = add(t, add(cross(arm, p.force[k]), p.torque[k]));
+            }
+            g.force = f;
+            g.torque = t;
+        }
+    }
+
+    /// Iterates over the sphere–sphere contacts of the last force pass.
+    pub fn contacts(&self) -> impl Iterator<Item = ContactView> + '_ {
+        let shifts = neighbor::shift_table(&self.cfg.domain);
+        let p = &self.particles;
+        let pl = &self.pairs;
+        (0..pl.len()).filter(move |&k| pl.state[k] & IN_CONTACT != 0).map(move |k| {
+            let a = pl.a[k] as usize;
+            let b = pl.b[k] as usize;
+            let branch = add(sub(p.position[b], p.position[a]), shifts[pl.shift[k] as usize]);
+            let s = pl.slot(k);
+            let (ra, rb) = (p.radius[a], p.radius[b]);
+            let overlap = ra + rb - norm2(branch).sqrt();
+            let ns = self.cfg.species.len();
+            let pair = p.species[a] as usize * ns + p.species[b] as usize;
+            ContactView {
+                index_a: a,
+                index_b: b,
+                id_a: p.id[a],
+                id_b: p.id[b],
+                branch,
+                overlap,
+                force: s.force,
+                normal_force: s.normal_force,
+                normal_stiffness: self.pair_stiffness(pair, ra * rb / (ra + rb), overlap, false),
+                sliding: s.state & SLIDING != 0,
+            }
+        })
+    }
+
+    /// Iterates over the sphere–wall contacts of the last force pass.
+    pub fn wall_contacts(&self) -> impl Iterator<Item = WallContactView> + '_ {
+        let p = &self.particles;
+        let wl = &self.wall_pairs;
+        (0..wl.slots.len()).filter(move |&k| wl.slots[k].state & IN_CONTACT != 0).map(move |k| {
+            let i = wl.p[k] as usize;
+            let w = &self.walls[wl.w[k] as usize];
+            let dist = dot(sub(p.position[i], w.point), w.normal);
+            let s = &wl.slots[k];
+            let overlap = p.radius[i] - dist;
+            let entry = p.species[i] as usize * self.walls.len() + wl.w[k] as usize;
+            WallContactView {
+                index: i,
+                id: p.id[i],
+                wall: wl.w[k] as usize,
+                branch: scale(w.normal, -dist),
+                overlap,
+                force: s.force,
+                normal_force: s.normal_force,
+                normal_stiffness: self.pair_stiffness(entry, p.radius[i], overlap, true),
+                sliding: s.state & SLIDING != 0,
+            }
+        })
+    }
+
+    fn pair_stiffness(&self, entry: usize, effective_radius: f64, overlap: f64, wall: bool) -> f64 {
+        match &self.law {
+            LawTable::Hertz { pairs, walls } => {
+                let t = if wall { walls } else { pairs };
+                t[entry].normal_stiffness(effective_radius, overlap.max(0.0))
+            }
+            LawTable::Hooke { pairs, walls } => {
+                let t = if wall { walls } else { pairs };
+                t[entry].normal_stiffness(effective_radius, overlap)
+            }
+        }
+    }
+
+    /// Number of pairs in the Verlet list (contacts and near misses).
+    pub fn neighbor_pairs(&self) -> usize {
+        self.pairs.a.len()
+    }
+
+    /// Energies and contact counts of the current state.
+    pub fn thermo(&self) -> Thermo {
+        let p = &self.particles;
+        let mut ke = 0.0;
+        let mut kr = 0.0;
+        for k in 0..p.len() {
+            if self.free[k] {
+                ke += 0.5 * p.mass[k] * norm2(p.velocity[k]);
+                kr += 0.5 * norm2(p.spin[k]) / p.inv_inertia[k];
+            }
+        }
+        let mut contacts = 0;
+        let mut sliding = 0;
+        let mut maxov = 0.0f64;
+        for c in self.contacts() {
+            contacts += 1;
+            if c.sliding {
+                sliding += 1;
+            }
+            maxov = maxov.max(c.overlap / (p.radius[c.index_a] + p.radius[c.index_b]));
+        }
+        let mut wc = 0;
+        for c in self.wall_contacts() {
+            wc += 1;
+            maxov = maxov.max(c.overlap / (2.0 * p.radius[c.index]));
+        }
+        Thermo {
+            step: self.step,
+            time: self.time,
+            kinetic_energy: ke,
+            rotational_energy: kr,
+            contacts,
+            sliding_contacts: sliding,
+            wall_contacts: wc,
+            max_relative_overlap: maxov,
+        }
+    }
+
+    /// Total linear momentum of the free spheres, kg m/s.
+    pub fn momentum(&self) -> Vec3 {
+        let p = &self.particles;
+        let mut m = [0.0; 3];
+        for k in 0..p.len() {
+            if self.free[k] {
+                m = axpy(m, p.mass[k], p.velocity[k]);
+            }
+        }
+        m
+    }
+
+    /// True when sphere `index` is integrated (its group is free).
+    pub fn is_free(&self, index: usize) -> bool {
+        self.free[index]
+    }
+}
+
+/// Half kick of one free sphere (velocity Verlet): v += h (F/m + g), ω += h T/I.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn half_kick(v: &mut Vec3, w: &mut Vec3, f: Vec3, t: Vec3, im: f64, ii: f64, h: f64, g: Vec3) {
+    *v = [v[0] + h * (f[0] * im + g[0]), v[1] + h * (f[1] * im + g[1]), v[2] + h * (f[2] * im + g[2])];
+    *w = axpy(*w, h * ii, t);
+}
+
+/// Hints the CPU to fetch the cache line of `x` (no effect on results).
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint: it never faults, reads no value into the program and
+    // cannot change its behaviour; `x` is a valid reference anyway.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(x as *const T as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
+/// What the pair kernel reads in the force pass.
+struct PassCtx<'a, K> {
+    geo: &'a [Geo],
+    kin: &'a [Line],
+    table: &'a [K],
+    ns: usize,
+    dt: f64,
+}
+
+impl<K: ContactKernel> PassCtx<'_, K> {
+    /// Evaluates a pair known to overlap (`r2` < (Ra+Rb)²) and stores its outputs.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn contact(
+        &self,
+        a: usize,
+        b: usize,
+        d: Vec3,
+        r2: f64,
+        state: &mut u8,
+        hist: &mut Vec3,
+        out: &mut [f64; 6],
+        fnorm: &mut f64,
+    ) {
+        let (xa, xb) = (&self.geo[a].0, &self.geo[b].0);
+        let (ra, rb) = (xa[3], xb[3]);
+        let rsum = ra + rb;
+        let r = r2.sqrt();
+        let n = scale(d, 1.0 / r);
+        let (ka, kb) = (&self.kin[a].0, &self.kin[b].0);
+        let wsum = [ra * ka[3] + rb * kb[3], ra * ka[4] + rb * kb[4], ra * ka[5] + rb * kb[5]];
+        let vrel = add([ka[0] - kb[0], ka[1] - kb[1], ka[2] - kb[2]], cross(wsum, n));
+        let inp = PairInput {
+            normal: n,
+            overlap: rsum - r,
+            relative_velocity: vrel,
+            effective_radius: ra * rb / rsum,
+            effective_mass: 1.0 / (ka[6] + kb[6]),
+        };
+        let c = if self.ns == 1 {
+            &self.table[0]
+        } else {
+            &self.table[ka[7] as usize * self.ns + kb[7] as usize]
+        };
+        let o = c.evaluate(&inp, hist, self.dt);
+        let cr = cross(n, o.tangential);
+        *out = [o.force[0], o.force[1], o.force[2], cr[0], cr[1], cr[2]];
+        *fnorm = o.normal_force;
+        *state = IN_CONTACT | if o.sliding { SLIDING } else { 0 };
+    }
+}
+
+/// Live contacts of an old pair list, indexed by the lower particle index of each pair (a
+/// CSR), for the history transfer at a rebuild: each new pair looks among the few old
+/// contacts of its lower-index sphere — local, no hashing, no global sort.
+struct OldContacts {
+    start: Vec<u32>,
+    /// (higher index, slot seen from the lower index).
+    entries: Vec<(u32, Slot)>,
+}
+
+impl OldContacts {
+    fn new(n: usize, live: Vec<(u32, u32, Slot)>) -> Self {
+        let mut start = vec![0u32; n + 1];
+        for (a, b, _) in &live {
+            start[(*a).min(*b) as usize + 1] += 1;
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut entries = vec![(0u32, Slot::default()); live.len()];
+        for (a, b, s) in live {
+            let (lo, hi, s) = if a < b { (a, b, s) } else { (b, a, s.flipped()) };
+            entries[fill[lo as usize] as usize] = (hi, s);
+            fill[lo as usize] += 1;
+        }
+        Self { start, entries }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Maps the indices through a re-sort (new index k held old index `order[k]`).
+    fn renumber(&mut self, order: &[u32]) {
+        let mut inv = vec![0u32; order.len()];
+        for (k, &o) in order.iter().enumerate() {
+            inv[o as usize] = k as u32;
+        }
+        let mut live = Vec::with_capacity(self.entries.len());
+        for lo in 0..order.len() {
+            for &(hi, s) in &self.entries[self.start[lo] as usize..self.start[lo + 1] as usize] {
+                live.push((inv[lo], inv[hi as usize], s));
+            }
+        }
+        *self = OldContacts::new(order.len(), live);
+    }
+
+    /// The old slot of pair (a, b), seen from `a`.
+    #[inline]
+    fn find(&self, a: u32, b: u32) -> Option<Slot> {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        let e = &self.entries[self.start[lo as usize] as usize..self.start[lo as usize + 1] as usize];
+        e.iter().find(|(h, _)| *h == hi).map(|&(_, s)| if a == lo { s } else { s.flipped() })
+    }
+}
+
+impl Slot {
+    /// The same contact seen from the other sphere: history and force change sign; n × Ft
+    /// does not (both factors change sign); the normal force magnitude does not.
+    fn flipped(mut self) -> Self {
+        self.hist = [-self.hist[0], -self.hist[1], -self.hist[2]];
+        self.force = [-self.force[0], -self.force[1], -self.force[2]];
+        self
+    }
+}
+
+/// History key of an ordered pair of stable ids (or of a sphere id and a wall index).
+#[inline]
+pub(crate) fn pair_key(a: u32, b: u32) -> u64 {
+    ((a as u64) << 32) | b as u64
+}
+
+/// [`SimConfig`] in a non-self-describing-friendly shape (postcard cannot read internally
+/// tagged enums such as [`ContactModel`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct SavedConfig {
+    domain: Domain,
+    species: Vec<Material>,
+    hertz: Option<(crate::contact::HertzDamping, crate::material::Mixing)>,
+    hooke: Option<crate::contact::HookeParams>,
+    gravity: Vec3,
+    skin: f64,
+    sort_interval: u32,
+}
+
+impl From<&SimConfig> for SavedConfig {
+    fn from(c: &SimConfig) -> Self {
+        let (hertz, hooke) = match c.contact {
+            ContactModel::HertzMindlin { damping, mixing } => (Some((damping, mixing)), None),
+            ContactModel::Hooke(h) => (None, Some(h)),
+        };
+        Self {
+            domain: c.domain,
+            species: c.species.clone(),
+            hertz,
+            hooke,
+            gravity: c.gravity,
+            skin: c.skin,
+            sort_interval: c.sort_interval,
+        }
+    }
+}
+
+impl SavedConfig {
+    fn into_config(self) -> Result<SimConfig, DemError> {
+        let contact = match (self.hertz, self.hooke) {
+            (Some((damping, mixing)), None) => ContactModel::HertzMindlin { damping, mixing },
+            (None, Some(h)) => ContactModel::Hooke(h),
+            _ => return Err(DemError::Checkpoint("contact law missing".into())),
+        };
+        Ok(SimConfig {
+            domain: self.domain,
+            species: self.species,
+            contact,
+            gravity: self.gravity,
+            skin: self.skin,
+            sort_interval: self.sort_interval,
+        })
+    }
+}
+
+/// Everything a checkpoint holds (see [`crate::checkpoint`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct SavedState {
+    pub cfg: SavedConfig,
+    pub particles: Particles,
+    pub walls: Vec<PlaneWall>,
+    pub wall_loads: Vec<Load>,
+    pub groups: Vec<Group>,
+    pub dt: f64,
+    pub time: f64,
+    pub step: u64,
+    pub next_id: u32,
+    pub rebuilds: u64,
+    pub rebuilds_since_sort: u32,
+    pub ref_positions: Vec<Vec3>,
+    pub wall_ref_points: Vec<Vec3>,
+    pub pair_keys: Vec<u64>,
+    pub pair_slots: Vec<Slot>,
+    pub wall_keys: Vec<u64>,
+    pub wall_slots: Vec<Slot>,
+    pub list_valid: bool,
+    pub forces_valid: bool,
+    pub rng: Xoshiro256PlusPlus,
+}
+
+impl Simulation {
+    pub(crate) fn save_state(&self) -> SavedState {
+        let ids = &self.particles.id;
+        SavedState {
+            cfg: SavedConfig::from(&self.cfg),
+            particles: self.particles.clone(),
+            walls: self.walls.clone(),
+            wall_loads: self.wall_loads.clone(),
+            groups: self.groups.clone(),
+            dt: self.dt,
+            time: self.time,
+            step: self.step,
+            next_id: self.next_id,
+            rebuilds: self.rebuilds,
+            rebuilds_since_sort: self.rebuilds_since_sort,
+            ref_positions: self.ref_positions.clone(),
+            wall_ref_points: self.wall_ref_points.clone(),
+            pair_keys: self
+                .pairs
+                .a
+                .iter()
+                .zip(&self.pairs.b)
+                .map(|(&a, &b)| pair_key(ids[a as usize], ids[b as usize]))
+                .collect(),
+            pair_slots: (0..self.pairs.len()).map(|k| self.pairs.slot(k)).collect(),
+            wall_keys: self
+                .wall_pairs
+                .p
+                .iter()
+                .zip(&self.wall_pairs.w)
+                .map(|(&p, &w)| pair_key(ids[p as usize], w as u32))
+                .collect(),
+            wall_slots: self.wall_pairs.slots.clone(),
+            list_valid: self.list_valid,
+            forces_valid: self.forces_valid,
+            rng: self.rng.clone(),
+        }
+    }
+
+    pub(crate) fn from_saved(s: SavedState) -> Result<Self, DemError> {
+        let mut sim = Simulation::new(s.cfg.into_config()?)?;
+        sim.groups = s.groups;
+        sim.group_members = vec![Vec::new(); sim.groups.len()];
+        sim.walls = s.walls;
+        sim.wall_loads = s.wall_loads;
+        sim.rebuild_law()?;
+        sim.particles = s.particles;
+        let maxid = sim.particles.id.iter().cloned().max().unwrap_or(0);
+        sim.id_index = vec![u32::MAX; maxid as usize + 1];
+        sim.refresh_group_tables();
+        sim.dt = s.dt;
+        sim.time = s.time;
+        sim.step = s.step;
+        sim.next_id = s.next_id;
+        sim.rebuilds = s.rebuilds;
+        sim.rebuilds_since_sort = s.rebuilds_since_sort;
+        sim.rng = s.rng;
+        if s.list_valid {
+            if s.ref_positions.len() != sim.particles.len() || s.wall_ref_points.len() != sim.walls.len() {
+                return Err(DemError::Checkpoint("reference positions do not match the particles".into()));
+            }
+            // Rebuild exactly the list that was in use: from the positions it was built from.
+            let cur_walls: Vec<Vec3> = sim.walls.iter().map(|w| w.point).collect();
+            for (w, r) in sim.walls.iter_mut().zip(&s.wall_ref_points) {
+                w.point = *r;
+            }
+            sim.build_lists(&s.ref_positions);
+            for (w, c) in sim.walls.iter_mut().zip(cur_walls) {
+                w.point = c;
+            }
+            let ids = &sim.particles.id;
+            let keys: Vec<u64> = sim
+                .pairs
+                .a
+                .iter()
+                .zip(&sim.pairs.b)
+                .map(|(&a, &b)| pair_key(ids[a as usize], ids[b as usize]))
+                .collect();
+            let wkeys: Vec<u64> = sim
+                .wall_pairs
+                .p
+                .iter()
+                .zip(&sim.wall_pairs.w)
+                .map(|(&p, &w)| pair_key(ids[p as usize], w as u32))
+                .collect();
+            if keys != s.pair_keys || wkeys != s.wall_keys {
+                return Err(DemError::Checkpoint(
+                    "the rebuilt neighbour list differs from the saved one".into(),
+                ));
+            }
+            for (k, slot) in s.pair_slots.iter().enumerate() {
+                sim.pairs.set_slot(k, slot);
+            }
+            sim.wall_pairs.slots = s.wall_slots;
+            sim.ref_positions = s.ref_positions;
+            sim.wall_ref_points = s.wall_ref_points;
+            sim.list_valid = true;
+            sim.forces_valid = s.forces_valid;
+        }
+        sim.pack_all();
+        Ok(sim)
+    }
+}
