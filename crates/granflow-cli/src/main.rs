@@ -8,6 +8,7 @@ mod dem;
 mod framework;
 mod incline;
 mod output;
+mod relevance;
 mod rheology_args;
 mod state;
 
@@ -29,6 +30,9 @@ enum Command {
     Framework(framework::Args),
     /// Solve steady fully developed inclined flow (thesis Sec. 6.4) from a TOML config.
     Incline(incline::Args),
+    /// Flow depth at which an avalanche (particle size, mean velocity) is in a model's state:
+    /// when rate-dependent flow matters for a landslide (thesis Ch. 4).
+    Relevance(relevance::Args),
     /// Discrete element simulations.
     #[command(subcommand)]
     Dem(dem::DemCommand),
@@ -40,6 +44,7 @@ fn main() -> std::process::ExitCode {
         Command::State(a) => state::run(a),
         Command::Framework(a) => framework::run(a),
         Command::Incline(a) => incline::run(a),
+        Command::Relevance(a) => relevance::run(a),
         Command::Dem(c) => dem::run(c),
     };
     match result {

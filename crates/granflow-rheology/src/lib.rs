@@ -24,6 +24,7 @@ pub mod inverse;
 pub mod kinetic;
 pub mod models;
 pub mod presets;
+pub mod relevance;
 pub mod state;
 
 use std::fmt;
