@@ -8,12 +8,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_flow_inputs, finite, finite_positive};
+use super::{additive_state, check_flow_inputs};
 use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
 use crate::error::Result;
 use crate::kinetic::{KineticParams, solid_fraction};
-use crate::state::{ModelState, Regime};
+use crate::state::ModelState;
 
 /// Parameters of the Savage (1982) model.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,26 +40,8 @@ impl Savage1982 {
         self.validate()?;
         self.kinetic.check_void_ratio(void_ratio.re())?;
         check_flow_inputs(shear_velocity, density)?;
-        let (e, gd) = (void_ratio.re(), shear_velocity.re());
-        let kt = &self.kinetic;
         let v = solid_fraction(void_ratio);
-        let t = finite("granular_temperature", kt.homogeneous_temperature(v, shear_velocity), e, gd)?;
-        let sigma_f = self.critical_state.frictional_normal_stress(void_ratio);
-        let tau_f = sigma_f * self.critical_state.friction;
-        let sigma_c = kt.g1(v) * t * density;
-        let tau_c = kt.g2(v) * shear_velocity * t.sqrt() * density;
-        let sigma_z = finite_positive("sigma_z", sigma_f + sigma_c, e, gd)?;
-        let tau_xz = finite("tau_xz", tau_f + tau_c, e, gd)?;
-        Ok(ModelState {
-            sigma_z,
-            tau_xz,
-            granular_temperature: Some(t),
-            frictional_normal_stress: Some(sigma_f),
-            collisional_normal_stress: Some(sigma_c),
-            frictional_shear_stress: Some(tau_f),
-            collisional_shear_stress: Some(tau_c),
-            coefficients: None,
-            regime: Regime::from_collisional_share((sigma_c / sigma_z).re()),
-        })
+        let t = self.kinetic.homogeneous_temperature(v, shear_velocity);
+        additive_state(&self.kinetic, &self.critical_state, void_ratio, shear_velocity, density, t)
     }
 }
