@@ -5,7 +5,8 @@
 # 1 and 2 workers (LAMMPS: MPI ranks; granflow: threads). Runs alternate between the codes and
 # repeat REPS times; the table gives the fastest run and the spread (slowest/fastest).
 #
-# Usage: bench/lammps/compare.sh            (env: REPS=3 STEPS=1000 DATA=path/to/data.chute.gz)
+# Usage: bench/lammps/compare.sh            (env: REPS=3 STEPS=1000 DATA=path/to/data.chute.gz;
+#        GF=path/to/granflow runs that binary instead of building this checkout's)
 # Needs: lmp (Debian package lammps), mpirun (for 2 ranks), python3, cargo.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -14,8 +15,10 @@ STEPS=${STEPS:-1000}
 DATA=${DATA:-../shared/bench/lammps-chute/data.chute.gz}
 [ -f "$DATA" ] || { echo "data file $DATA not found (set DATA=)" >&2; exit 1; }
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install -y lammps" >&2; exit 1; }
-cargo build --release --quiet -p granflow-cli
-GF=$PWD/target/release/granflow
+if [ -z "${GF:-}" ]; then
+  cargo build --release --quiet -p granflow-cli
+  GF=$PWD/target/release/granflow
+fi
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 zcat -f "$DATA" > "$WORK/data.chute"

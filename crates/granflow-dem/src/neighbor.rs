@@ -10,8 +10,7 @@
 //!   shift vectors. (The history is keyed by the unordered pair of ids; see `sim`.)
 //! * Pairs are produced in particle order, block by block in parallel and concatenated in block
 //!   order, so the list (and everything summed over it) is identical for any thread count.
-//! * The CSR lists, for each particle, the indices of its pairs in pair order (bit 31 set when
-//!   the particle is `b`); the force gather runs over it in that fixed order.
+//! * [`pair_starts`] gives each particle's range of pairs as `a`.
 
 use rayon::prelude::*;
 
@@ -136,12 +135,15 @@ pub(crate) fn bin(grid: &CellGrid, positions: &[Vec3]) -> (Vec<u32>, Vec<u32>, V
     (start, members, cell_of)
 }
 
-/// A candidate pair found by the search.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct RawPair {
-    pub a: u32,
-    pub b: u32,
-    pub shift: u8,
+/// The pairs found by the search, as columns, sorted by `a`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub(crate) struct PairColumns {
+    /// The sphere being scanned (non-decreasing).
+    pub a: Vec<u32>,
+    /// Its partner.
+    pub b: Vec<u32>,
+    /// Periodic image of `b`: index into [`shift_table`].
+    pub shift: Vec<u8>,
 }
 
 /// The 13 "forward" offsets of the half stencil plus the cell itself (first).
@@ -162,116 +164,172 @@ const HALF_STENCIL: [[i64; 3]; 14] = [
     [1, 1, 1],
 ];
 
+/// Index of the shift vector for "no image" in [`shift_table`].
+pub(crate) const NO_SHIFT: u8 = 13;
+
+impl CellGrid {
+    /// The half-stencil neighbours of cell `c` that exist: (cell, shift index), in stencil order.
+    fn stencil(&self, c: usize, out: &mut [(u32, u8); 14]) -> usize {
+        let gn = self.n;
+        let cc = [c % gn[0], (c / gn[0]) % gn[1], c / (gn[0] * gn[1])];
+        // Interior cells (the common case): plain linear offsets, no image.
+        if (0..3).all(|k| cc[k] >= 1 && cc[k] + 1 < gn[k]) {
+            for (e, o) in out.iter_mut().zip(HALF_STENCIL) {
+                let off = o[0] + gn[0] as i64 * (o[1] + gn[1] as i64 * o[2]);
+                *e = ((c as i64 + off) as u32, NO_SHIFT);
+            }
+            return 14;
+        }
+        let mut len = 0;
+        'o: for o in HALF_STENCIL {
+            let mut ncell = [0usize; 3];
+            let mut img = [0i64; 3];
+            for k in 0..3 {
+                let m = cc[k] as i64 + o[k];
+                let nk = gn[k] as i64;
+                if m < 0 || m >= nk {
+                    if !self.periodic[k] {
+                        continue 'o;
+                    }
+                    img[k] = if m < 0 { -1 } else { 1 };
+                    ncell[k] = m.rem_euclid(nk) as usize;
+                } else {
+                    ncell[k] = m as usize;
+                }
+            }
+            let sidx = ((img[0] + 1) + 3 * (img[1] + 1) + 9 * (img[2] + 1)) as u8;
+            out[len] = ((ncell[0] + gn[0] * (ncell[1] + gn[1] * ncell[2])) as u32, sidx);
+            len += 1;
+        }
+        len
+    }
+}
+
 /// Finds all pairs with |x_b + shift − x_a| < R_a + R_b + skin, skipping pairs of two
-/// non-free spheres. Cells are visited in order, each against itself and its 13 forward
-/// neighbours (every unordered cell pair once); cell blocks run in parallel and are
-/// concatenated in order, so the list is independent of the thread count.
+/// non-free spheres. Each sphere is scanned against its own cell and the 13 forward
+/// neighbours of the half stencil (every unordered cell pair once); the candidates' positions
+/// are read from a copy in cell order, so each cell's members are contiguous in memory. Blocks
+/// of spheres run in parallel and are concatenated in order, so the list (sphere-major, then
+/// stencil and cell order) is independent of the thread count.
 pub(crate) fn find_pairs(
     domain: &Domain,
     positions: &[Vec3],
     radius: &[f64],
     free: &[bool],
     skin: f64,
-) -> Vec<RawPair> {
+) -> PairColumns {
     let n = positions.len();
     if n == 0 {
-        return Vec::new();
+        return PairColumns::default();
     }
     let rmax = radius.iter().cloned().fold(0.0, f64::max);
     let grid = CellGrid::new(domain, positions, 2.0 * rmax + skin);
     let (start, members, cell_of) = bin(&grid, positions);
+    // (x, y, z, R) and the free flag of each member, in cell order; each sphere's slot.
+    let sorted: Vec<[f64; 4]> = members
+        .iter()
+        .map(|&j| {
+            let x = positions[j as usize];
+            [x[0], x[1], x[2], radius[j as usize]]
+        })
+        .collect();
+    let sorted_free: Vec<bool> = members.iter().map(|&j| free[j as usize]).collect();
+    let mut slot_of = vec![0u32; n];
+    for (s, &j) in members.iter().enumerate() {
+        slot_of[j as usize] = s as u32;
+    }
     let shifts = shift_table(domain);
-    let gn = grid.n;
     const BLOCK: usize = 1024;
-    // Particle-major: each sphere's pairs are contiguous (its own data stays in cache), and
-    // with the columns sorted along a Morton curve its partners are mostly nearby in memory.
-    let blocks: Vec<Vec<RawPair>> = (0..n.div_ceil(BLOCK))
+    let blocks: Vec<(Vec<u32>, Vec<u8>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
         .into_par_iter()
         .map(|blk| {
-            let mut out = Vec::with_capacity(BLOCK * 8);
-            for i in blk * BLOCK..((blk + 1) * BLOCK).min(n) {
+            let lo = blk * BLOCK;
+            let hi = ((blk + 1) * BLOCK).min(n);
+            let mut bs = Vec::with_capacity((hi - lo) * 8);
+            let mut shs = Vec::with_capacity((hi - lo) * 8);
+            let mut counts = Vec::with_capacity(hi - lo);
+            let mut st = [(0u32, 0u8); 14];
+            let mut st_len = 0;
+            let mut st_cell = usize::MAX;
+            for i in lo..hi {
+                let before = bs.len();
                 let c = cell_of[i] as usize;
-                let cc = [c % gn[0], (c / gn[0]) % gn[1], c / (gn[0] * gn[1])];
+                if c != st_cell {
+                    st_len = grid.stencil(c, &mut st);
+                    st_cell = c;
+                }
                 let xi = positions[i];
-                let ri = radius[i];
-                for o in HALF_STENCIL {
-                    let mut ncell = [0usize; 3];
-                    let mut img = [0i64; 3];
-                    let mut skip = false;
-                    for k in 0..3 {
-                        let m = cc[k] as i64 + o[k];
-                        let nk = gn[k] as i64;
-                        if m < 0 || m >= nk {
-                            if !grid.periodic[k] {
-                                skip = true;
-                                break;
-                            }
-                            img[k] = if m < 0 { -1 } else { 1 };
-                            ncell[k] = m.rem_euclid(nk) as usize;
-                        } else {
-                            ncell[k] = m as usize;
-                        }
-                    }
-                    if skip {
-                        continue;
-                    }
-                    let sidx = ((img[0] + 1) + 3 * (img[1] + 1) + 9 * (img[2] + 1)) as u8;
+                let ri = radius[i] + skin;
+                let si = slot_of[i] as usize;
+                for &(other, sidx) in &st[..st_len] {
+                    let other = other as usize;
                     let sh = shifts[sidx as usize];
-                    let other = ncell[0] + gn[0] * (ncell[1] + gn[1] * ncell[2]);
-                    // Same cell without image: unordered pairs once (j > i; members are in
-                    // index order). Same cell through an image (one cell along a periodic
-                    // axis): every j ≠ i.
-                    let same = other == c;
-                    for &j in &members[start[other] as usize..start[other + 1] as usize] {
-                        let j = j as usize;
-                        if (same && (j == i || (sidx == 13 && j < i))) || (!free[i] && !free[j]) {
-                            continue;
-                        }
-                        let xj = positions[j];
-                        let d = [xj[0] + sh[0] - xi[0], xj[1] + sh[1] - xi[1], xj[2] + sh[2] - xi[2]];
-                        let cut = ri + radius[j] + skin;
-                        if norm2(d) < cut * cut {
-                            out.push(RawPair { a: i as u32, b: j as u32, shift: sidx });
+                    let x0 = [xi[0] - sh[0], xi[1] - sh[1], xi[2] - sh[2]];
+                    let (mut s0, s1) = (start[other] as usize, start[other + 1] as usize);
+                    // Own cell without image: unordered pairs once (j > i; members are in
+                    // index order, so the slots after i's). Own cell through an image (one
+                    // cell along a periodic axis): every j ≠ i, i skipped below.
+                    let own = other == c;
+                    if own && sidx == NO_SHIFT {
+                        s0 = si + 1;
+                    }
+                    let xs = &sorted[s0..s1];
+                    let js = &members[s0..s1];
+                    let fs = &sorted_free[s0..s1];
+                    for ((xj, &j), &fj) in xs.iter().zip(js).zip(fs) {
+                        let d = [xj[0] - x0[0], xj[1] - x0[1], xj[2] - x0[2]];
+                        let cut = ri + xj[3];
+                        if norm2(d) < cut * cut && (free[i] || fj) && !(own && j as usize == i) {
+                            bs.push(j);
+                            shs.push(sidx);
                         }
                     }
                 }
+                counts.push((bs.len() - before) as u32);
             }
-            out
+            (bs, shs, counts)
         })
         .collect();
-    let total = blocks.iter().map(|b| b.len()).sum();
-    let mut pairs = Vec::with_capacity(total);
-    for b in blocks {
-        pairs.extend(b);
+    let total = blocks.iter().map(|b| b.0.len()).sum();
+    let mut out = PairColumns {
+        a: Vec::with_capacity(total),
+        b: Vec::with_capacity(total),
+        shift: Vec::with_capacity(total),
+    };
+    let mut i = 0u32;
+    for (bs, shs, counts) in blocks {
+        out.b.extend_from_slice(&bs);
+        out.shift.extend_from_slice(&shs);
+        for c in counts {
+            out.a.extend(std::iter::repeat_n(i, c as usize));
+            i += 1;
+        }
     }
-    pairs
+    out
 }
 
-/// Builds the CSR of pair indices per particle (bit 31 marks the `b` side).
-pub(crate) fn build_csr(n: usize, pairs_a: &[u32], pairs_b: &[u32]) -> (Vec<u32>, Vec<u32>) {
+/// First pair of each particle in a pair list sorted by `a` (n + 1 entries): particle i's pairs
+/// as `a` are `start[i] .. start[i + 1]`.
+pub(crate) fn pair_starts(n: usize, pairs_a: &[u32]) -> Vec<u32> {
+    debug_assert!(pairs_a.windows(2).all(|w| w[0] <= w[1]), "pairs must be sorted by a");
     let mut start = vec![0u32; n + 1];
-    for (&a, &b) in pairs_a.iter().zip(pairs_b) {
+    for &a in pairs_a {
         start[a as usize + 1] += 1;
-        start[b as usize + 1] += 1;
     }
     for k in 0..n {
         start[k + 1] += start[k];
     }
-    let mut fill = start.clone();
-    let mut entries = vec![0u32; 2 * pairs_a.len()];
-    for (p, (&a, &b)) in pairs_a.iter().zip(pairs_b).enumerate() {
-        entries[fill[a as usize] as usize] = p as u32;
-        fill[a as usize] += 1;
-        entries[fill[b as usize] as usize] = p as u32 | (1 << 31);
-        fill[b as usize] += 1;
-    }
-    (start, entries)
+    start
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::vec3::sub;
+
+    fn pairs_of(p: PairColumns) -> Vec<(u32, u32)> {
+        p.a.iter().zip(&p.b).map(|(&a, &b)| (a.min(b), a.max(b))).collect()
+    }
 
     fn brute(domain: &Domain, x: &[Vec3], r: &[f64], skin: f64) -> Vec<(u32, u32)> {
         let mut v = Vec::new();
@@ -300,8 +358,7 @@ mod tests {
             .collect();
         let r = vec![0.2; n];
         let free = vec![true; n];
-        let mut got: Vec<(u32, u32)> =
-            find_pairs(&domain, &x, &r, &free, 0.05).iter().map(|p| (p.a.min(p.b), p.a.max(p.b))).collect();
+        let mut got: Vec<(u32, u32)> = pairs_of(find_pairs(&domain, &x, &r, &free, 0.05));
         got.sort();
         assert_eq!(got, brute(&domain, &x, &r, 0.05));
     }
@@ -317,8 +374,7 @@ mod tests {
             .collect();
         let r: Vec<f64> = (0..n).map(|_| 0.1 + 0.2 * rng.random::<f64>()).collect();
         let free = vec![true; n];
-        let mut got: Vec<(u32, u32)> =
-            find_pairs(&domain, &x, &r, &free, 0.05).iter().map(|p| (p.a.min(p.b), p.a.max(p.b))).collect();
+        let mut got: Vec<(u32, u32)> = pairs_of(find_pairs(&domain, &x, &r, &free, 0.05));
         got.sort();
         let want = brute(&domain, &x, &r, 0.05);
         assert_eq!(got, want);

@@ -22,7 +22,7 @@ use crate::domain::Domain;
 use crate::error::{DemError, check_range};
 use crate::group::{Group, GroupId, Load, Motion};
 use crate::material::Material;
-use crate::neighbor::{self, RawPair};
+use crate::neighbor;
 use crate::particles::{ParticleSpec, Particles};
 use crate::vec3::{Vec3, add, axpy, cross, dot, norm2, rotate, scale, sub};
 use crate::wall::PlaneWall;
@@ -72,8 +72,8 @@ struct PairList {
     hist: Vec<Vec3>,
     out: Vec<[f64; 6]>,
     normal_force: Vec<f64>,
-    csr_start: Vec<u32>,
-    csr: Vec<u32>,
+    /// First pair of each particle as `a` (pairs are sorted by `a`); n + 1 entries.
+    a_start: Vec<u32>,
 }
 
 impl PairList {
@@ -112,6 +112,8 @@ struct WallList {
     p: Vec<u32>,
     w: Vec<u16>,
     slots: Vec<Slot>,
+    /// First entry of each sphere (n + 1 entries; empty when there are no wall candidates).
+    start: Vec<u32>,
 }
 
 /// Settings of a simulation that are fixed when it is built.
@@ -250,6 +252,8 @@ pub struct Simulation {
     kin: Vec<Line>,
     /// Reused accumulator of the one-thread force scatter (force, n × Ft).
     scratch: Vec<Line>,
+    /// Per force-pass chunk, its contributions to spheres of other chunks (reused buffers).
+    outbox: Vec<Vec<CrossEntry>>,
     /// Random stream owned by the simulation (for controllers and insertions during a run);
     /// saved in checkpoints.
     pub rng: Xoshiro256PlusPlus,
@@ -311,6 +315,7 @@ impl Simulation {
             geo: Vec::new(),
             kin: Vec::new(),
             scratch: Vec::new(),
+            outbox: Vec::new(),
             rng: Xoshiro256PlusPlus::seed_from_u64(0),
         })
     }
@@ -599,65 +604,22 @@ impl Simulation {
         let h = 0.5 * dt;
         let g = self.cfg.gravity;
         // Half kick + drift, fused with the largest displacement since the last list build.
-        let disp2 = if rayon::current_num_threads() == 1 {
-            // The same arithmetic as the parallel branch, as a plain loop (no splitting overhead).
-            let p = &mut self.particles;
-            let refs = &self.ref_positions;
-            let valid = self.list_valid && refs.len() == p.len();
-            let mut dmax = 0.0f64;
-            // Ten columns indexed together (refs may be empty): an index loop is the clear form.
-            #[allow(clippy::needless_range_loop)]
-            for k in 0..p.len() {
-                if !self.free[k] {
-                    continue;
-                }
-                let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
-                half_kick(&mut p.velocity[k], &mut p.spin[k], f, t, im, ii, h, g);
-                let (v, w) = (p.velocity[k], p.spin[k]);
-                let x = &mut p.position[k];
-                *x = axpy(*x, dt, v);
-                let ge = &mut self.geo[k].0;
-                ge[0] = x[0];
-                ge[1] = x[1];
-                ge[2] = x[2];
-                let ki = &mut self.kin[k].0;
-                ki[..3].copy_from_slice(&v);
-                ki[3..6].copy_from_slice(&w);
-                dmax = dmax.max(if valid { norm2(sub(*x, refs[k])) } else { f64::INFINITY });
-            }
-            dmax
-        } else {
-            let p = &mut self.particles;
-            let free = &self.free;
-            let refs = &self.ref_positions;
-            let valid = self.list_valid && refs.len() == p.len();
-            p.velocity
-                .par_iter_mut()
-                .zip(p.position.par_iter_mut())
-                .zip(p.spin.par_iter_mut())
-                .zip(p.force.par_iter())
-                .zip(p.torque.par_iter())
-                .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
-                .zip(free.par_iter())
-                .zip(self.geo.par_iter_mut().zip(self.kin.par_iter_mut()))
-                .enumerate()
-                .with_min_len(1024)
-                .map(|(k, (((((((v, x), w), f), t), (im, ii)), fr), (ge, ki)))| {
-                    if *fr {
-                        half_kick(v, w, *f, *t, *im, *ii, h, g);
-                        *x = axpy(*x, dt, *v);
-                        ge.0[0] = x[0];
-                        ge.0[1] = x[1];
-                        ge.0[2] = x[2];
-                        ki.0[..3].copy_from_slice(v);
-                        ki.0[3..6].copy_from_slice(w);
-                        if valid { norm2(sub(*x, refs[k])) } else { f64::INFINITY }
-                    } else {
-                        0.0
-                    }
-                })
-                .reduce(|| 0.0, f64::max)
+        let p = &mut self.particles;
+        let valid = self.list_valid && self.ref_positions.len() == p.len();
+        let cols = DriftCols {
+            v: &mut p.velocity,
+            w: &mut p.spin,
+            x: &mut p.position,
+            f: &p.force,
+            t: &p.torque,
+            im: &p.inv_mass,
+            ii: &p.inv_inertia,
+            free: &self.free,
+            geo: &mut self.geo,
+            kin: &mut self.kin,
+            refs: if valid { Some(&self.ref_positions) } else { None },
         };
+        let disp2 = par_split(cols, 4096, &|c: DriftCols<'_>| c.run(h, dt, g), f64::max);
         self.move_prescribed(dt);
         for w in &mut self.walls {
             w.point = axpy(w.point, dt, w.velocity);
@@ -666,33 +628,8 @@ impl Simulation {
             self.rebuild(true);
             self.pack_all();
         }
-        self.force_pass(dt);
+        self.force_pass(dt, Some((h, g)));
         self.record_loads();
-        if rayon::current_num_threads() == 1 {
-            let p = &mut self.particles;
-            for k in 0..p.len() {
-                if !self.free[k] {
-                    continue;
-                }
-                let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
-                half_kick(&mut p.velocity[k], &mut p.spin[k], f, t, im, ii, h, g);
-            }
-        } else {
-            let p = &mut self.particles;
-            let free = &self.free;
-            p.velocity
-                .par_iter_mut()
-                .zip(p.spin.par_iter_mut())
-                .zip(p.force.par_iter())
-                .zip(p.torque.par_iter())
-                .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
-                .zip(free.par_iter())
-                .for_each(|(((((v, w), f), t), (im, ii)), fr)| {
-                    if *fr {
-                        half_kick(v, w, *f, *t, *im, *ii, h, g);
-                    }
-                });
-        }
         self.time += dt;
         self.step += 1;
         Ok(())
@@ -713,7 +650,7 @@ impl Simulation {
             self.rebuild(true);
         }
         self.pack_all();
-        self.force_pass(0.0);
+        self.force_pass(0.0, None);
         self.record_loads();
         self.forces_valid = true;
         Ok(())
@@ -911,16 +848,13 @@ impl Simulation {
 
     fn build_lists(&mut self, positions: &[Vec3]) {
         let p = &self.particles;
-        let raw: Vec<RawPair> =
-            neighbor::find_pairs(&self.cfg.domain, positions, &p.radius, &self.free, self.cfg.skin);
+        let found = neighbor::find_pairs(&self.cfg.domain, positions, &p.radius, &self.free, self.cfg.skin);
         let pl = &mut self.pairs;
-        pl.a = raw.iter().map(|r| r.a).collect();
-        pl.b = raw.iter().map(|r| r.b).collect();
-        pl.shift = raw.iter().map(|r| r.shift).collect();
-        pl.reset_outputs(raw.len());
-        let (s, e) = neighbor::build_csr(p.len(), &pl.a, &pl.b);
-        pl.csr_start = s;
-        pl.csr = e;
+        pl.reset_outputs(found.a.len());
+        pl.a = found.a;
+        pl.b = found.b;
+        pl.shift = found.shift;
+        pl.a_start = neighbor::pair_starts(p.len(), &pl.a);
         // Wall candidates: centre within R + skin of the plane (particle order, then wall order).
         let wl = &mut self.wall_pairs;
         wl.p.clear();
@@ -938,162 +872,112 @@ impl Simulation {
             }
         }
         wl.slots = vec![Slot::default(); wl.p.len()];
+        wl.start.clear();
+        if !wl.p.is_empty() {
+            wl.start.resize(p.len() + 1, 0);
+            for &i in &wl.p {
+                wl.start[i as usize + 1] += 1;
+            }
+            for k in 0..p.len() {
+                wl.start[k + 1] += wl.start[k];
+            }
+        }
     }
 
-    fn force_pass(&mut self, dt: f64) {
+    /// The force pass; with `kick = Some((h, g))` it ends with the second half kick of the
+    /// free spheres (v += h (F/m + g), ω += h T/I), fused with writing their forces.
+    fn force_pass(&mut self, dt: f64, kick: Option<(f64, Vec3)>) {
         // Take the table out for the pass (moving Vecs allocates nothing), dispatch once.
         let law = std::mem::replace(&mut self.law, LawTable::Hooke { pairs: Vec::new(), walls: Vec::new() });
         match &law {
-            LawTable::Hertz { pairs, walls } => self.force_pass_with(pairs, walls, dt),
-            LawTable::Hooke { pairs, walls } => self.force_pass_with(pairs, walls, dt),
+            LawTable::Hertz { pairs, walls } => self.force_pass_with(pairs, walls, dt, kick),
+            LawTable::Hooke { pairs, walls } => self.force_pass_with(pairs, walls, dt, kick),
         }
         self.law = law;
     }
 
-    fn force_pass_with<K: ContactKernel>(&mut self, table: &[K], wtable: &[K], dt: f64) {
-        let ns = self.cfg.species.len();
+    fn force_pass_with<K: ContactKernel>(
+        &mut self,
+        table: &[K],
+        wtable: &[K],
+        dt: f64,
+        kick: Option<(f64, Vec3)>,
+    ) {
+        let n = self.particles.len();
         let nw = self.walls.len();
-        let shifts = neighbor::shift_table(&self.cfg.domain);
-        let mut force = std::mem::take(&mut self.particles.force);
-        let mut torque = std::mem::take(&mut self.particles.torque);
-        let p = &self.particles;
+        let nchunks = n.div_ceil(CHUNK);
         let pl = &mut self.pairs;
-        let (pa, pb, psh) = (&pl.a, &pl.b, &pl.shift);
-        // One pair: writes its own columns only; returns whether it is in contact.
-        let ctx = PassCtx { geo: &self.geo, kin: &self.kin, table, ns, dt };
-        let eval = |k: usize, state: &mut u8, hist: &mut Vec3, out: &mut [f64; 6], fnorm: &mut f64| -> bool {
-            let (a, b) = (pa[k] as usize, pb[k] as usize);
-            let xa = &ctx.geo[a].0;
-            let xb = &ctx.geo[b].0;
-            let sh = &shifts[psh[k] as usize];
-            let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
-            let rsum = xa[3] + xb[3];
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            if r2 >= rsum * rsum {
-                if *state != 0 {
-                    *state = 0;
-                    *hist = [0.0; 3];
-                    *out = [0.0; 6];
-                    *fnorm = 0.0;
-                }
-                return false;
-            }
-            ctx.contact(a, b, d, r2, state, hist, out, fnorm);
-            true
+        let ctx = PassCtx {
+            geo: &self.geo,
+            kin: &self.kin,
+            table,
+            ns: self.cfg.species.len(),
+            dt,
+            shifts: neighbor::shift_table(&self.cfg.domain),
+            pb: &pl.b,
+            psh: &pl.shift,
+            a_start: &pl.a_start,
         };
-        let radius = &p.radius;
-        if rayon::current_num_threads() == 1 {
-            // One thread: evaluate and scatter in pair order. Each particle receives its
-            // contributions in increasing pair index, exactly the order of the CSR gather below,
-            // so both paths give bit-identical sums.
-            // Force and n × Ft sums side by side: one cache line per particle.
-            let acc = &mut self.scratch;
-            acc.clear();
-            acc.resize(force.len(), Line::default());
-            const AHEAD: usize = 12;
-            for k in 0..pa.len() {
-                if let Some(&bn) = pb.get(k + AHEAD) {
-                    // The partner of a pair a few iterations ahead: its data arrive while this
-                    // pair is computed (the pass is bound by the latency of these loads).
-                    let bn = bn as usize;
-                    prefetch(&ctx.geo[bn]);
-                    prefetch(&ctx.kin[bn]);
-                    prefetch(&acc[bn]);
-                }
-                if eval(k, &mut pl.state[k], &mut pl.hist[k], &mut pl.out[k], &mut pl.normal_force[k]) {
-                    let o = &pl.out[k];
-                    let (a, b) = (pa[k] as usize, pb[k] as usize);
-                    let fa = &mut acc[a].0;
-                    for c in 0..3 {
-                        fa[c] += o[c];
-                        fa[c + 3] += o[c + 3];
-                    }
-                    let fb = &mut acc[b].0;
-                    for c in 0..3 {
-                        fb[c] -= o[c];
-                        fb[c + 3] += o[c + 3];
-                    }
+        // Phase 1: each chunk of particles computes its pairs (those whose `a` it holds) in
+        // pair order and sums them into its own accumulators (force, n × Ft); a contribution
+        // to a `b` of another chunk goes to the chunk's outbox, in pair order. Chunks never
+        // write each other's data.
+        let acc = &mut self.scratch;
+        acc.resize(n, Line::default());
+        self.outbox.resize_with(nchunks, Vec::new);
+        let cols = PairCols {
+            state: &mut pl.state,
+            hist: &mut pl.hist,
+            out: &mut pl.out,
+            fnorm: &mut pl.normal_force,
+        };
+        ctx.chunks(0, nchunks, cols, acc, &mut self.outbox);
+        // Phase 2: the outboxes in chunk order, i.e. every cross-chunk contribution in pair
+        // order (few: the pairs across chunk borders that touch). The chunks are fixed (never
+        // derived from the thread count), so every sum is formed in the same order for any
+        // number of threads: results are bit-identical.
+        for ob in &self.outbox {
+            for e in ob {
+                let a = &mut acc[e.b as usize].0;
+                for c in 0..3 {
+                    a[c] -= e.v[c];
+                    a[c + 3] += e.v[c + 3];
                 }
             }
-            for (((f, t), Line(a)), &r) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()).zip(radius)
-            {
-                *f = [a[0], a[1], a[2]];
-                *t = scale([a[3], a[4], a[5]], r);
-            }
-        } else {
-            pl.state
-                .par_iter_mut()
-                .zip(pl.hist.par_iter_mut())
-                .zip(pl.out.par_iter_mut())
-                .zip(pl.normal_force.par_iter_mut())
-                .with_min_len(2048)
-                .enumerate()
-                .for_each(|(k, (((st, h), o), f))| {
-                    if let Some(&bn) = pb.get(k + 12) {
-                        prefetch(&ctx.geo[bn as usize]);
-                        prefetch(&ctx.kin[bn as usize]);
-                    }
-                    eval(k, st, h, o, f);
-                });
-            // Gather over the fixed-order CSR.
-            let (states, outs) = (&pl.state, &pl.out);
-            let (cs, ce) = (&pl.csr_start, &pl.csr);
-            force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(1024).for_each(
-                |(i, (f, t))| {
-                    let mut fs = [0.0; 3];
-                    let mut ts = [0.0; 3];
-                    for &e in &ce[cs[i] as usize..cs[i + 1] as usize] {
-                        let k = (e & 0x7fff_ffff) as usize;
-                        if states[k] == 0 {
-                            continue;
-                        }
-                        let o = &outs[k];
-                        if e & (1 << 31) == 0 {
-                            fs = [fs[0] + o[0], fs[1] + o[1], fs[2] + o[2]];
-                        } else {
-                            fs = [fs[0] - o[0], fs[1] - o[1], fs[2] - o[2]];
-                        }
-                        ts = [ts[0] + o[3], ts[1] + o[4], ts[2] + o[5]];
-                    }
-                    *f = fs;
-                    *t = scale(ts, radius[i]);
-                },
-            );
         }
-        // Wall contacts, in fixed order.
+        // Wall contacts, in fixed order (their forces are added per sphere below).
         let wl = &mut self.wall_pairs;
         for load in &mut self.wall_loads {
             *load = Load::default();
         }
+        let p = &self.particles;
         for k in 0..wl.p.len() {
             let i = wl.p[k] as usize;
             let w = &self.walls[wl.w[k] as usize];
-            let x = self.particles.position[i];
+            let x = p.position[i];
             let dist = dot(sub(x, w.point), w.normal);
-            let ri = self.particles.radius[i];
+            let ri = p.radius[i];
             let slot = &mut wl.slots[k];
             if dist >= ri {
                 *slot = Slot::default();
                 continue;
             }
             let n = scale(w.normal, -1.0);
-            let om = self.particles.spin[i];
-            let vrel = sub(add(self.particles.velocity[i], cross(scale(om, ri), n)), w.velocity);
+            let om = p.spin[i];
+            let vrel = sub(add(p.velocity[i], cross(scale(om, ri), n)), w.velocity);
             let inp = PairInput {
                 normal: n,
                 overlap: ri - dist,
                 relative_velocity: vrel,
                 effective_radius: ri,
-                effective_mass: self.particles.mass[i],
+                effective_mass: p.mass[i],
             };
-            let c = &wtable[self.particles.species[i] as usize * nw + wl.w[k] as usize];
+            let c = &wtable[p.species[i] as usize * nw + wl.w[k] as usize];
             let out = c.evaluate(&inp, &mut slot.hist, dt);
             slot.force = out.force;
             slot.cross = cross(n, out.tangential);
             slot.normal_force = out.normal_force;
             slot.state = IN_CONTACT | if out.sliding { SLIDING } else { 0 };
-            force[i] = add(force[i], out.force);
-            torque[i] = axpy(torque[i], ri, slot.cross);
             let wlk = &mut self.wall_loads[wl.w[k] as usize];
             wlk.force = sub(wlk.force, out.force);
             // Torque about the wall point of the reaction at the contact point.
@@ -1101,8 +985,23 @@ impl Simulation {
             let arm = self.cfg.domain.minimum_image(sub(cp, w.point));
             wlk.torque = sub(wlk.torque, cross(arm, out.force));
         }
-        self.particles.force = force;
-        self.particles.torque = torque;
+        // Phase 3, per sphere: pair sum, then its wall contacts in list order; optionally the
+        // second half kick.
+        let p = &mut self.particles;
+        let cols = FinishCols {
+            force: &mut p.force,
+            torque: &mut p.torque,
+            v: &mut p.velocity,
+            w: &mut p.spin,
+            acc,
+            radius: &p.radius,
+            im: &p.inv_mass,
+            ii: &p.inv_inertia,
+            free: &self.free,
+            lo: 0,
+        };
+        let walls = WallSums { start: &wl.start, slots: &wl.slots };
+        par_split(cols, CHUNK, &|c: FinishCols<'_>| c.run(&walls, kick), |(), ()| ());
     }
 
     fn record_loads(&mut self) {
@@ -1260,6 +1159,224 @@ fn half_kick(v: &mut Vec3, w: &mut Vec3, f: Vec3, t: Vec3, im: f64, ii: f64, h: 
     *w = axpy(*w, h * ii, t);
 }
 
+/// A set of column slices over one contiguous range of particles (or pairs) that can be cut
+/// in two, for splitting a loop over rayon's threads without allocating.
+trait Split: Sized + Send {
+    fn len(&self) -> usize;
+    fn split_at(self, mid: usize) -> (Self, Self);
+}
+
+/// Runs `f` on `s`, cut into halves down to pieces of about `min` elements and run in
+/// parallel; `join` combines the results (it must not depend on how `s` was cut, e.g. a
+/// maximum or nothing). With one thread, one call on the whole range.
+fn par_split<S: Split, R: Send>(s: S, min: usize, f: &(impl Fn(S) -> R + Sync), join: fn(R, R) -> R) -> R {
+    if s.len() <= min || rayon::current_num_threads() == 1 {
+        return f(s);
+    }
+    let mid = s.len() / 2;
+    let (l, r) = s.split_at(mid);
+    let (a, b) = rayon::join(|| par_split(l, min, f, join), || par_split(r, min, f, join));
+    join(a, b)
+}
+
+/// What the first half kick and the drift touch.
+struct DriftCols<'a> {
+    v: &'a mut [Vec3],
+    w: &'a mut [Vec3],
+    x: &'a mut [Vec3],
+    f: &'a [Vec3],
+    t: &'a [Vec3],
+    im: &'a [f64],
+    ii: &'a [f64],
+    free: &'a [bool],
+    geo: &'a mut [Geo],
+    kin: &'a mut [Line],
+    /// Positions at the last list build (`None`: no valid list).
+    refs: Option<&'a [Vec3]>,
+}
+
+impl Split for DriftCols<'_> {
+    fn len(&self) -> usize {
+        self.v.len()
+    }
+
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (v0, v1) = self.v.split_at_mut(mid);
+        let (w0, w1) = self.w.split_at_mut(mid);
+        let (x0, x1) = self.x.split_at_mut(mid);
+        let (f0, f1) = self.f.split_at(mid);
+        let (t0, t1) = self.t.split_at(mid);
+        let (m0, m1) = self.im.split_at(mid);
+        let (i0, i1) = self.ii.split_at(mid);
+        let (r0, r1) = self.free.split_at(mid);
+        let (g0, g1) = self.geo.split_at_mut(mid);
+        let (k0, k1) = self.kin.split_at_mut(mid);
+        let (e0, e1) = match self.refs {
+            Some(r) => {
+                let (a, b) = r.split_at(mid);
+                (Some(a), Some(b))
+            }
+            None => (None, None),
+        };
+        (
+            DriftCols {
+                v: v0,
+                w: w0,
+                x: x0,
+                f: f0,
+                t: t0,
+                im: m0,
+                ii: i0,
+                free: r0,
+                geo: g0,
+                kin: k0,
+                refs: e0,
+            },
+            DriftCols {
+                v: v1,
+                w: w1,
+                x: x1,
+                f: f1,
+                t: t1,
+                im: m1,
+                ii: i1,
+                free: r1,
+                geo: g1,
+                kin: k1,
+                refs: e1,
+            },
+        )
+    }
+}
+
+impl DriftCols<'_> {
+    /// Half kick and drift of the free spheres, refreshing their hot copies; returns the
+    /// largest squared displacement since the last build (∞ without a valid list).
+    fn run(self, h: f64, dt: f64, g: Vec3) -> f64 {
+        let n = self.v.len();
+        let (x, w, f, t, im, ii) = (self.x, self.w, self.f, self.t, self.im, self.ii);
+        let (free, geo, kin) = (self.free, self.geo, self.kin);
+        assert!(x.len() == n && w.len() == n && f.len() == n && t.len() == n && im.len() == n);
+        assert!(ii.len() == n && free.len() == n && geo.len() == n && kin.len() == n);
+        let mut dmax = 0.0f64;
+        for (k, v) in self.v.iter_mut().enumerate() {
+            if !free[k] {
+                continue;
+            }
+            half_kick(v, &mut w[k], f[k], t[k], im[k], ii[k], h, g);
+            let xk = axpy(x[k], dt, *v);
+            x[k] = xk;
+            let ge = &mut geo[k].0;
+            ge[0] = xk[0];
+            ge[1] = xk[1];
+            ge[2] = xk[2];
+            let ki = &mut kin[k].0;
+            ki[..3].copy_from_slice(v);
+            ki[3..6].copy_from_slice(&w[k]);
+            if let Some(r) = self.refs {
+                dmax = dmax.max(norm2(sub(xk, r[k])));
+            }
+        }
+        if self.refs.is_none() && n > 0 { f64::INFINITY } else { dmax }
+    }
+}
+
+/// What the last phase of the force pass touches (spheres `lo ..`).
+struct FinishCols<'a> {
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    v: &'a mut [Vec3],
+    w: &'a mut [Vec3],
+    acc: &'a [Line],
+    radius: &'a [f64],
+    im: &'a [f64],
+    ii: &'a [f64],
+    free: &'a [bool],
+    lo: usize,
+}
+
+/// The wall contacts of each sphere (a CSR over the wall list, which is in sphere order).
+struct WallSums<'a> {
+    start: &'a [u32],
+    slots: &'a [Slot],
+}
+
+impl Split for FinishCols<'_> {
+    fn len(&self) -> usize {
+        self.force.len()
+    }
+
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (f0, f1) = self.force.split_at_mut(mid);
+        let (t0, t1) = self.torque.split_at_mut(mid);
+        let (v0, v1) = self.v.split_at_mut(mid);
+        let (w0, w1) = self.w.split_at_mut(mid);
+        let (a0, a1) = self.acc.split_at(mid);
+        let (r0, r1) = self.radius.split_at(mid);
+        let (m0, m1) = self.im.split_at(mid);
+        let (i0, i1) = self.ii.split_at(mid);
+        let (e0, e1) = self.free.split_at(mid);
+        let lo = self.lo;
+        (
+            FinishCols {
+                force: f0,
+                torque: t0,
+                v: v0,
+                w: w0,
+                acc: a0,
+                radius: r0,
+                im: m0,
+                ii: i0,
+                free: e0,
+                lo,
+            },
+            FinishCols {
+                force: f1,
+                torque: t1,
+                v: v1,
+                w: w1,
+                acc: a1,
+                radius: r1,
+                im: m1,
+                ii: i1,
+                free: e1,
+                lo: lo + mid,
+            },
+        )
+    }
+}
+
+impl FinishCols<'_> {
+    fn run(self, walls: &WallSums<'_>, kick: Option<(f64, Vec3)>) {
+        let n = self.force.len();
+        let (torque, v, w, acc, radius) = (self.torque, self.v, self.w, self.acc, self.radius);
+        let (im, ii, free) = (self.im, self.ii, self.free);
+        assert!(torque.len() == n && v.len() == n && w.len() == n && acc.len() == n && radius.len() == n);
+        assert!(im.len() == n && ii.len() == n && free.len() == n);
+        for (k, f) in self.force.iter_mut().enumerate() {
+            let a = &acc[k].0;
+            let mut fk = [a[0], a[1], a[2]];
+            let mut tk = scale([a[3], a[4], a[5]], radius[k]);
+            if !walls.start.is_empty() {
+                let i = self.lo + k;
+                for s in &walls.slots[walls.start[i] as usize..walls.start[i + 1] as usize] {
+                    if s.state & IN_CONTACT != 0 {
+                        fk = add(fk, s.force);
+                        tk = axpy(tk, radius[k], s.cross);
+                    }
+                }
+            }
+            *f = fk;
+            torque[k] = tk;
+            if let Some((h, g)) = kick
+                && free[k]
+            {
+                half_kick(&mut v[k], &mut w[k], fk, tk, im[k], ii[k], h, g);
+            }
+        }
+    }
+}
+
 /// Hints the CPU to fetch the cache line of `x` (no effect on results).
 #[inline(always)]
 fn prefetch<T>(x: &T) {
@@ -1273,6 +1390,13 @@ fn prefetch<T>(x: &T) {
     let _ = x;
 }
 
+/// Particles per force-pass chunk. Fixed, never derived from the thread count: the chunks
+/// define the order of every force sum (see `force_pass_with`).
+const CHUNK: usize = 2048;
+
+/// How many pairs ahead the force pass prefetches partner data.
+const AHEAD: usize = 12;
+
 /// What the pair kernel reads in the force pass.
 struct PassCtx<'a, K> {
     geo: &'a [Geo],
@@ -1280,10 +1404,137 @@ struct PassCtx<'a, K> {
     table: &'a [K],
     ns: usize,
     dt: f64,
+    shifts: [Vec3; 27],
+    pb: &'a [u32],
+    psh: &'a [u8],
+    a_start: &'a [u32],
+}
+
+/// The per-pair output columns of a contiguous range of pairs.
+struct PairCols<'a> {
+    state: &'a mut [u8],
+    hist: &'a mut [Vec3],
+    out: &'a mut [[f64; 6]],
+    fnorm: &'a mut [f64],
+}
+
+impl<'a> PairCols<'a> {
+    fn split_at(self, mid: usize) -> (PairCols<'a>, PairCols<'a>) {
+        let (s0, s1) = self.state.split_at_mut(mid);
+        let (h0, h1) = self.hist.split_at_mut(mid);
+        let (o0, o1) = self.out.split_at_mut(mid);
+        let (f0, f1) = self.fnorm.split_at_mut(mid);
+        (
+            PairCols { state: s0, hist: h0, out: o0, fnorm: f0 },
+            PairCols { state: s1, hist: h1, out: o1, fnorm: f1 },
+        )
+    }
+}
+
+/// A contribution of a pair to a sphere `b` of another chunk: −(force on a), n × Ft.
+#[derive(Clone, Copy, Debug)]
+struct CrossEntry {
+    b: u32,
+    v: [f64; 6],
 }
 
 impl<K: ContactKernel> PassCtx<'_, K> {
-    /// Evaluates a pair known to overlap (`r2` < (Ra+Rb)²) and stores its outputs.
+    /// Runs chunks `c0 .. c1` (`cols` and `acc` cover exactly their pairs and particles),
+    /// splitting the range in halves for rayon; the arithmetic of each chunk is the same
+    /// however the halves are scheduled.
+    fn chunks(
+        &self,
+        c0: usize,
+        c1: usize,
+        cols: PairCols<'_>,
+        acc: &mut [Line],
+        outbox: &mut [Vec<CrossEntry>],
+    ) {
+        match c1 - c0 {
+            0 => {}
+            1 => self.chunk(c0, cols, acc, &mut outbox[0]),
+            len => {
+                let mid = c0 + len / 2;
+                let n = self.a_start.len() - 1;
+                let p0 = self.a_start[c0 * CHUNK] as usize;
+                let pm = self.a_start[(mid * CHUNK).min(n)] as usize;
+                let (l, r) = cols.split_at(pm - p0);
+                let (al, ar) = acc.split_at_mut((mid - c0) * CHUNK);
+                let (ol, or) = outbox.split_at_mut(mid - c0);
+                rayon::join(|| self.chunks(c0, mid, l, al, ol), || self.chunks(mid, c1, r, ar, or));
+            }
+        }
+    }
+
+    /// One chunk: particles `c·CHUNK ..` (`acc.len()` of them) and their pairs as `a`, in pair
+    /// order. Each particle's accumulator receives, in pair order, the contributions of the
+    /// chunk's pairs to it (as `a` or as `b`).
+    fn chunk(&self, c: usize, cols: PairCols<'_>, acc: &mut [Line], outbox: &mut Vec<CrossEntry>) {
+        let lo = c * CHUNK;
+        let p0 = self.a_start[lo] as usize;
+        outbox.clear();
+        for l in acc.iter_mut() {
+            *l = Line::default();
+        }
+        for i in lo..lo + acc.len() {
+            let (k0, k1) = (self.a_start[i] as usize, self.a_start[i + 1] as usize);
+            let xa = self.geo[i].0;
+            let pb = &self.pb[k0..k1];
+            let psh = &self.psh[k0..k1];
+            let m = pb.len();
+            let state = &mut cols.state[k0 - p0..k1 - p0];
+            let hist = &mut cols.hist[k0 - p0..k1 - p0];
+            let out = &mut cols.out[k0 - p0..k1 - p0];
+            let fnorm = &mut cols.fnorm[k0 - p0..k1 - p0];
+            assert!(psh.len() == m && state.len() == m && hist.len() == m && out.len() == m);
+            assert!(fnorm.len() == m);
+            // The particle's own sum continues its accumulator (contributions of earlier
+            // pairs of the chunk in which it is `b`), so the order stays pair order.
+            let mut s = acc[i - lo].0;
+            for j in 0..m {
+                if let Some(&bn) = self.pb.get(k0 + j + AHEAD) {
+                    // The partner of a pair a few iterations ahead: its data arrive while this
+                    // pair is computed (the pass is bound by the latency of these loads).
+                    let bn = bn as usize;
+                    prefetch(&self.geo[bn]);
+                    prefetch(&self.kin[bn]);
+                }
+                let b = pb[j] as usize;
+                let xb = &self.geo[b].0;
+                let sh = &self.shifts[psh[j] as usize];
+                let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
+                let rsum = xa[3] + xb[3];
+                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if r2 < rsum * rsum {
+                    let o =
+                        self.contact(i, b, d, r2, &mut state[j], &mut hist[j], &mut out[j], &mut fnorm[j]);
+                    for c in 0..3 {
+                        s[c] += o[c];
+                        s[c + 3] += o[c + 3];
+                    }
+                    if let Some(fb) = acc.get_mut(b.wrapping_sub(lo)) {
+                        // `b` is in this chunk (b ≠ i: no sphere pairs with itself).
+                        let fb = &mut fb.0;
+                        for c in 0..3 {
+                            fb[c] -= o[c];
+                            fb[c + 3] += o[c + 3];
+                        }
+                    } else {
+                        outbox.push(CrossEntry { b: b as u32, v: o });
+                    }
+                } else if state[j] != 0 {
+                    state[j] = 0;
+                    hist[j] = [0.0; 3];
+                    out[j] = [0.0; 6];
+                    fnorm[j] = 0.0;
+                }
+            }
+            acc[i - lo].0 = s;
+        }
+    }
+
+    /// Evaluates a pair known to overlap (`r2` < (Ra+Rb)²), stores its outputs and returns
+    /// them (force on `a`, n × Ft).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn contact(
@@ -1296,7 +1547,7 @@ impl<K: ContactKernel> PassCtx<'_, K> {
         hist: &mut Vec3,
         out: &mut [f64; 6],
         fnorm: &mut f64,
-    ) {
+    ) -> [f64; 6] {
         let (xa, xb) = (&self.geo[a].0, &self.geo[b].0);
         let (ra, rb) = (xa[3], xb[3]);
         let rsum = ra + rb;
@@ -1322,6 +1573,7 @@ impl<K: ContactKernel> PassCtx<'_, K> {
         *out = [o.force[0], o.force[1], o.force[2], cr[0], cr[1], cr[2]];
         *fnorm = o.normal_force;
         *state = IN_CONTACT | if o.sliding { SLIDING } else { 0 };
+        *out
     }
 }
 
@@ -1572,5 +1824,97 @@ impl Simulation {
         }
         sim.pack_all();
         Ok(sim)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::HookeParams;
+    use rand::{RngExt, SeedableRng};
+
+    /// A jittered, compressed lattice of 6912 spheres (four force-pass chunks) with two sizes,
+    /// random velocities and spins, gravity and a floor wall: many contacts across chunk
+    /// borders and with the wall.
+    fn packed_box(law: ContactModel) -> Simulation {
+        let (nx, ny, nz) = (24, 24, 12);
+        let d = 0.04;
+        let a = 0.97 * d;
+        let domain = Domain {
+            lo: [0.0; 3],
+            hi: [nx as f64 * a, ny as f64 * a, 2.0 * nz as f64 * a],
+            periodic: [true, true, false],
+        };
+        let mut material = Material::thesis_table_3_1();
+        material.youngs_modulus = 5e6;
+        let mut cfg = SimConfig::new(domain, material, d);
+        cfg.contact = law;
+        cfg.gravity = [1.0, 0.0, -9.81];
+        let mut sim = Simulation::new(cfg).unwrap();
+        sim.add_wall(PlaneWall::new([0.0; 3], [0.0, 0.0, 1.0], 0.4)).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        for i in 0..nx {
+            for j in 0..ny {
+                for k in 0..nz {
+                    let x = [i, j, k].map(|c| (c as f64 + 0.5) * a + 0.002 * (rng.random::<f64>() - 0.5));
+                    let r = if (i + j + k) % 3 == 0 { 0.45 * d } else { 0.5 * d };
+                    let mut s = ParticleSpec::new(x, r);
+                    s.velocity = [0, 1, 2].map(|_| 0.5 * (rng.random::<f64>() - 0.5));
+                    s.spin = [0, 1, 2].map(|_| 20.0 * (rng.random::<f64>() - 0.5));
+                    sim.add_particle(s).unwrap();
+                }
+            }
+        }
+        sim.set_time_step_from_safety_factor(0.25).unwrap();
+        sim
+    }
+
+    fn bits(sim: &Simulation) -> Vec<u64> {
+        let p = &sim.particles;
+        let mut order: Vec<usize> = (0..p.len()).collect();
+        order.sort_by_key(|&k| p.id[k]);
+        let mut v = Vec::new();
+        for k in order {
+            for c in [p.position[k], p.velocity[k], p.spin[k], p.force[k], p.torque[k]] {
+                v.extend(c.iter().map(|x| x.to_bits()));
+            }
+        }
+        v.extend(sim.wall_load(0).force.iter().chain(&sim.wall_load(0).torque).map(|x| x.to_bits()));
+        v
+    }
+
+    /// The chunked force pass sums every force in an order fixed by the chunks, never by the
+    /// threads: 1, 2 and 3 threads give the same bits, with contacts across chunk borders.
+    #[test]
+    fn chunked_force_pass_is_bit_identical_for_any_thread_count() {
+        let hooke = ContactModel::Hooke(HookeParams {
+            kn: 2e4,
+            kt: None,
+            gamma_n: 50.0,
+            gamma_t: None,
+            friction: 0.5,
+            tangential_damping: true,
+            limit_damping: false,
+        });
+        for law in [ContactModel::default(), hooke] {
+            let run = |threads: usize| -> (Vec<u64>, usize, u64) {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| {
+                    let mut sim = packed_box(law);
+                    assert!(sim.particles.len() > 3 * CHUNK);
+                    let mut cross = 0;
+                    for _ in 0..150 {
+                        sim.step().unwrap();
+                        cross += sim.outbox.iter().map(|o| o.len()).sum::<usize>();
+                    }
+                    (bits(&sim), cross, sim.rebuild_count())
+                })
+            };
+            let (one, cross, rebuilds) = run(1);
+            assert!(cross > 1000, "contacts across chunk borders must occur ({cross})");
+            assert!(rebuilds > 1, "the window must include a neighbour rebuild");
+            assert!(one == run(2).0, "2 threads differ from 1");
+            assert!(one == run(3).0, "3 threads differ from 1");
+        }
     }
 }
