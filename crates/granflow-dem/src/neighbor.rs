@@ -249,39 +249,58 @@ pub(crate) fn find_pairs(
             let mut shs = Vec::with_capacity((hi - lo) * 8);
             let mut counts = Vec::with_capacity(hi - lo);
             let mut st = [(0u32, 0u8); 14];
-            let mut st_len = 0;
-            let mut st_cell = usize::MAX;
+            // The stencil of the current cell as runs of consecutive slots (neighbour cells
+            // adjacent along x are adjacent in the cell-ordered copy): (first, end, shift,
+            // includes the own cell through an image).
+            let mut runs = [(0usize, 0usize, 0u8, false); 14];
+            let mut nruns = 0;
+            let mut own_run = false;
+            let mut run_cell = usize::MAX;
             for i in lo..hi {
                 let before = bs.len();
                 let c = cell_of[i] as usize;
-                if c != st_cell {
-                    st_len = grid.stencil(c, &mut st);
-                    st_cell = c;
+                if c != run_cell {
+                    let len = grid.stencil(c, &mut st);
+                    nruns = 0;
+                    for (k, &(other, sidx)) in st[..len].iter().enumerate() {
+                        let other = other as usize;
+                        let (s0, s1) = (start[other] as usize, start[other + 1] as usize);
+                        let own = other == c && k > 0;
+                        if nruns > 0 {
+                            let r = &mut runs[nruns - 1];
+                            if r.2 == sidx && r.1 == s0 {
+                                r.1 = s1;
+                                r.3 |= own;
+                                continue;
+                            }
+                        }
+                        runs[nruns] = (s0, s1, sidx, own);
+                        nruns += 1;
+                    }
+                    // The first stencil entry is the own cell without image (its own run).
+                    own_run = st[0] == (c as u32, NO_SHIFT);
+                    run_cell = c;
                 }
                 let xi = positions[i];
                 let ri = radius[i] + skin;
-                let si = slot_of[i] as usize;
-                for &(other, sidx) in &st[..st_len] {
-                    let other = other as usize;
+                let fi = free[i];
+                for (k, &(s0, s1, sidx, check_self)) in runs[..nruns].iter().enumerate() {
+                    // Own cell without image: unordered pairs once (j > i; members are in
+                    // index order, so the slots after i's). The own cell through an image
+                    // (one cell along a periodic axis): every j ≠ i.
+                    let s0 = if k == 0 && own_run { slot_of[i] as usize + 1 } else { s0 };
                     let sh = shifts[sidx as usize];
                     let x0 = [xi[0] - sh[0], xi[1] - sh[1], xi[2] - sh[2]];
-                    let (mut s0, s1) = (start[other] as usize, start[other + 1] as usize);
-                    // Own cell without image: unordered pairs once (j > i; members are in
-                    // index order, so the slots after i's). Own cell through an image (one
-                    // cell along a periodic axis): every j ≠ i, i skipped below.
-                    let own = other == c;
-                    if own && sidx == NO_SHIFT {
-                        s0 = si + 1;
-                    }
-                    let xs = &sorted[s0..s1];
-                    let js = &members[s0..s1];
-                    let fs = &sorted_free[s0..s1];
-                    for ((xj, &j), &fj) in xs.iter().zip(js).zip(fs) {
+                    for (t, xj) in sorted[s0..s1].iter().enumerate() {
                         let d = [xj[0] - x0[0], xj[1] - x0[1], xj[2] - x0[2]];
                         let cut = ri + xj[3];
-                        if norm2(d) < cut * cut && (free[i] || fj) && !(own && j as usize == i) {
-                            bs.push(j);
-                            shs.push(sidx);
+                        if norm2(d) < cut * cut {
+                            let s = s0 + t;
+                            let j = members[s];
+                            if (fi || sorted_free[s]) && !(check_self && j as usize == i) {
+                                bs.push(j);
+                                shs.push(sidx);
+                            }
                         }
                     }
                 }
