@@ -619,12 +619,12 @@ impl Simulation {
             kin: &mut self.kin,
             refs: if valid { Some(&self.ref_positions) } else { None },
         };
-        let disp2 = par_split(cols, 4096, &|c: DriftCols<'_>| c.run(h, dt, g), f64::max);
+        let disp = par_split(cols, 4096, &|c: DriftCols<'_>| c.run(h, dt, g), Disp::merge);
         self.move_prescribed(dt);
         for w in &mut self.walls {
             w.point = axpy(w.point, dt, w.velocity);
         }
-        if self.needs_rebuild(self.max_displacement(disp2).sqrt()) {
+        if self.needs_rebuild(self.displacements(disp)) {
             self.rebuild(true);
             self.pack_all();
         }
@@ -731,39 +731,50 @@ impl Simulation {
             .collect();
     }
 
-    /// Largest squared displacement of any sphere since the last build, given that of the free
-    /// ones (prescribed spheres, usually few, are checked here).
-    fn max_displacement(&self, free_disp2: f64) -> f64 {
+    /// The displacements since the last build of all spheres, given those of the free ones
+    /// (the spheres of prescribed groups, usually few, are added here); `None` without a valid
+    /// list.
+    fn displacements(&self, free: Disp) -> Option<Disp> {
         if !self.list_valid || self.ref_positions.len() != self.particles.len() {
-            return f64::INFINITY;
+            return None;
         }
         let p = &self.particles;
-        let mut d2 = free_disp2;
+        let mut d = free;
         for (gi, g) in self.groups.iter().enumerate() {
-            if g.motion == Motion::Prescribed && (norm2(g.velocity) > 0.0 || norm2(g.angular_velocity) > 0.0)
-            {
+            if g.motion == Motion::Prescribed {
                 for &k in &self.group_members[gi] {
                     let k = k as usize;
-                    d2 = d2.max(norm2(sub(p.position[k], self.ref_positions[k])));
+                    d.add(sub(p.position[k], self.ref_positions[k]));
                 }
             }
         }
-        d2
+        Some(d)
     }
 
-    /// Rebuild when any sphere moved by `disp` ≥ half the skin (less the fastest wall's travel).
-    fn needs_rebuild(&self, disp: f64) -> bool {
-        if !self.list_valid {
-            return true;
-        }
-        let half = 0.5 * self.cfg.skin;
+    /// Whether the lists may miss a contact. The pair list holds every pair closer than
+    /// Ra + Rb + skin at the build, so it stays complete while no pair's separation can have
+    /// shrunk by the skin: |u_a − u_b| ≤ skin for the displacements u since the build. Two
+    /// bounds of |u_a − u_b| are used, the list is kept while either is ≤ skin: the sum of the
+    /// two largest |u| (the classic half-skin rule is its special case), and the diagonal of
+    /// the box bounding all u (small when the spheres move together, as in a chute, however
+    /// far). A wall candidate list stays complete while the largest |u| plus the wall's travel
+    /// is ≤ skin.
+    fn needs_rebuild(&self, disp: Option<Disp>) -> bool {
+        let Some(d) = disp else { return true };
+        let skin = self.cfg.skin;
         let wmax = self
             .walls
             .iter()
             .zip(&self.wall_ref_points)
             .map(|(w, r)| norm2(sub(w.point, *r)).sqrt())
             .fold(0.0, f64::max);
-        wmax >= half || disp > half - wmax
+        let largest = d.top[0].sqrt();
+        if !self.walls.is_empty() && largest + wmax > skin {
+            return true;
+        }
+        let pairs_by_top2 = largest + d.top[1].sqrt();
+        let pairs_by_box = norm2(sub(d.hi, d.lo)).sqrt();
+        pairs_by_top2 > skin && pairs_by_box > skin
     }
 
     /// Wraps, optionally re-sorts, and rebuilds the pair and wall lists, carrying the history.
@@ -1179,6 +1190,52 @@ fn par_split<S: Split, R: Send>(s: S, min: usize, f: &(impl Fn(S) -> R + Sync), 
     join(a, b)
 }
 
+/// Summary of the displacements u of a set of spheres since the last list build.
+#[derive(Clone, Copy, Debug)]
+struct Disp {
+    /// The two largest |u|², largest first.
+    top: [f64; 2],
+    /// Componentwise minimum and maximum of u.
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Default for Disp {
+    fn default() -> Self {
+        Self { top: [0.0; 2], lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3] }
+    }
+}
+
+impl Disp {
+    #[inline(always)]
+    fn add(&mut self, u: Vec3) {
+        let u2 = norm2(u);
+        if u2 > self.top[1] {
+            if u2 > self.top[0] {
+                self.top = [u2, self.top[0]];
+            } else {
+                self.top[1] = u2;
+            }
+        }
+        for ((lo, hi), &x) in self.lo.iter_mut().zip(&mut self.hi).zip(&u) {
+            *lo = lo.min(x);
+            *hi = hi.max(x);
+        }
+    }
+
+    /// The summary of the union (independent of how the set was split).
+    fn merge(a: Disp, b: Disp) -> Disp {
+        let top = [a.top[0].max(b.top[0]), a.top[0].min(b.top[0]).max(a.top[1].max(b.top[1]))];
+        let mut lo = a.lo;
+        let mut hi = a.hi;
+        for c in 0..3 {
+            lo[c] = lo[c].min(b.lo[c]);
+            hi[c] = hi[c].max(b.hi[c]);
+        }
+        Disp { top, lo, hi }
+    }
+}
+
 /// What the first half kick and the drift touch.
 struct DriftCols<'a> {
     v: &'a mut [Vec3],
@@ -1250,15 +1307,15 @@ impl Split for DriftCols<'_> {
 }
 
 impl DriftCols<'_> {
-    /// Half kick and drift of the free spheres, refreshing their hot copies; returns the
-    /// largest squared displacement since the last build (∞ without a valid list).
-    fn run(self, h: f64, dt: f64, g: Vec3) -> f64 {
+    /// Half kick and drift of the free spheres, refreshing their hot copies; returns their
+    /// displacements since the last build (none without a valid list).
+    fn run(self, h: f64, dt: f64, g: Vec3) -> Disp {
         let n = self.v.len();
         let (x, w, f, t, im, ii) = (self.x, self.w, self.f, self.t, self.im, self.ii);
         let (free, geo, kin) = (self.free, self.geo, self.kin);
         assert!(x.len() == n && w.len() == n && f.len() == n && t.len() == n && im.len() == n);
         assert!(ii.len() == n && free.len() == n && geo.len() == n && kin.len() == n);
-        let mut dmax = 0.0f64;
+        let mut disp = Disp::default();
         for (k, v) in self.v.iter_mut().enumerate() {
             if !free[k] {
                 continue;
@@ -1274,10 +1331,10 @@ impl DriftCols<'_> {
             ki[..3].copy_from_slice(v);
             ki[3..6].copy_from_slice(&w[k]);
             if let Some(r) = self.refs {
-                dmax = dmax.max(norm2(sub(xk, r[k])));
+                disp.add(sub(xk, r[k]));
             }
         }
-        if self.refs.is_none() && n > 0 { f64::INFINITY } else { dmax }
+        disp
     }
 }
 
@@ -1915,6 +1972,82 @@ mod tests {
             assert!(rebuilds > 1, "the window must include a neighbour rebuild");
             assert!(one == run(2).0, "2 threads differ from 1");
             assert!(one == run(3).0, "3 threads differ from 1");
+        }
+    }
+
+    /// A polydisperse periodic gas drifting as a whole (1.5 m/s along x) with random
+    /// velocities on top; optionally a resting prescribed group (like the chute's frozen base).
+    fn drifting_gas(with_fixed: bool) -> Simulation {
+        use crate::insertion::{SizeClass, random_packing};
+        let domain = Domain { lo: [0.0; 3], hi: [0.3, 0.25, 0.25], periodic: [true; 3] };
+        let classes = [SizeClass { diameter: 0.02, count: 300 }, SizeClass { diameter: 0.035, count: 80 }];
+        let placed = random_packing(&domain, [0.0; 3], domain.hi, &classes, 0.0, 5, 1_000_000).unwrap();
+        let mut material = Material::thesis_table_3_1();
+        material.youngs_modulus = 1e7;
+        let mut sim = Simulation::new(SimConfig::new(domain, material, 0.025)).unwrap();
+        let fixed = sim.add_group("fixed", crate::group::Motion::Prescribed, [0.0; 3]);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+        for (k, q) in placed.iter().enumerate() {
+            let mut s = ParticleSpec::new(q.position, q.radius);
+            if with_fixed && k % 8 == 0 {
+                s.group = fixed;
+            } else {
+                s.velocity =
+                    [0, 1, 2].map(|c| if c == 0 { 1.5 } else { 0.0 } + 0.4 * (rng.random::<f64>() - 0.5));
+            }
+            sim.add_particle(s).unwrap();
+        }
+        sim.set_time_step_from_safety_factor(0.25).unwrap();
+        sim
+    }
+
+    /// Every touching pair, by brute force over the minimum image: (lower id, higher id).
+    fn touching(sim: &Simulation) -> Vec<(u32, u32)> {
+        let p = &sim.particles;
+        let mut v = Vec::new();
+        for a in 0..p.len() {
+            for b in a + 1..p.len() {
+                if !sim.is_free(a) && !sim.is_free(b) {
+                    continue;
+                }
+                let d = sim.config().domain.minimum_image(sub(p.position[b], p.position[a]));
+                if norm2(d) < (p.radius[a] + p.radius[b]).powi(2) {
+                    v.push((p.id[a].min(p.id[b]), p.id[a].max(p.id[b])));
+                }
+            }
+        }
+        v.sort();
+        v
+    }
+
+    /// The rebuild rule (two largest displacements, or the box bounding all displacements,
+    /// within the skin) never lets a touching pair be missing from the list, and the box bound
+    /// keeps a drifting packing's list longer than the half-skin rule would.
+    #[test]
+    fn rebuild_rule_never_misses_a_contact() {
+        for with_fixed in [false, true] {
+            let mut sim = drifting_gas(with_fixed);
+            let mut checked = 0;
+            for _ in 0..1500 {
+                sim.step().unwrap();
+                let mut listed: Vec<(u32, u32)> =
+                    sim.contacts().map(|c| (c.id_a.min(c.id_b), c.id_a.max(c.id_b))).collect();
+                listed.sort();
+                let want = touching(&sim);
+                checked += want.len();
+                assert_eq!(listed, want, "step {}", sim.step_count());
+            }
+            assert!(checked > 5000, "the run must have many contacts ({checked})");
+            // 1500 steps of drift at ≥ 1.5 m/s move every sphere by many skins.
+            let travel = 1.5 * 1500.0 * sim.time_step();
+            let half_skin_rebuilds = travel / (0.5 * sim.config().skin);
+            if !with_fixed {
+                assert!(
+                    (sim.rebuild_count() as f64) < 0.5 * half_skin_rebuilds,
+                    "{} rebuilds",
+                    sim.rebuild_count()
+                );
+            }
         }
     }
 }
