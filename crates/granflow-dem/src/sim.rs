@@ -4,13 +4,15 @@
 //! # Step
 //! 1. Half kick and drift of free spheres: v += ½Δt (F/m + g), ω += ½Δt T/I, x += Δt v.
 //!    Prescribed groups move rigidly with their V, Ω; walls translate with their velocity.
-//! 2. Rebuild the neighbour list if any sphere (plus the fastest wall) moved more than half the
-//!    skin since the last build; every `sort_interval` rebuilds re-sort the columns by cell.
-//! 3. Force pass: each pair's force is computed in parallel into its own slot (no shared
-//!    writes), then each particle gathers its slots over a fixed-order CSR. Wall contacts follow
-//!    in fixed order. Results do not depend on the number of threads.
+//! 2. Rebuild the neighbour list when a pair could have closed the skin since the last build
+//!    (sum of the two largest displacements, or the diagonal of their bounding box, > skin; see
+//!    `needs_rebuild`); every `sort_interval` rebuilds re-sort the columns by cell.
+//! 3. Force pass: fixed chunks of consecutive spheres compute their pairs in parallel into
+//!    their own accumulators (no shared writes); contributions to spheres of other chunks go to
+//!    the chunk's outbox and are added afterwards in chunk order. Wall contacts follow in fixed
+//!    order. The chunks do not depend on the number of threads, so neither do the results.
 //! 4. Record the load on every group and wall.
-//! 5. Second half kick of free spheres.
+//! 5. Second half kick of free spheres (fused with the gather of step 3).
 
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
