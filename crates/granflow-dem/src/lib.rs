@@ -12,6 +12,10 @@
 //! | [`neighbor`] | cell lists, Verlet skin, half pair list, fixed-order CSR |
 //! | [`sim`] | [`Simulation`]: time stepping, force pass, records, contact iteration |
 //! | [`checkpoint`] | bit-exact save/restore |
+//! | [`cells`] | shear cells: the plane-shear cell of thesis Sec. 3.2 |
+//! | [`servo`] | stress control by the servo law of thesis Eq. 3.4 |
+//! | [`measure`] | slab stress (contact + kinetic), layer profiles, coordination, sliding |
+//! | [`steady`] | block averaging (Flyvbjerg–Petersen), steady-state detection |
 //! | [`insertion`] | random non-overlapping polydisperse packing |
 //! | [`io`] | LAMMPS data files in; LAMMPS dumps, VTK, contact dumps out |
 //!
@@ -29,6 +33,7 @@
 //! assert!(sim.thermo().kinetic_energy > 0.0);
 //! ```
 
+pub mod cells;
 pub mod checkpoint;
 pub mod contact;
 pub mod domain;
@@ -37,10 +42,13 @@ pub mod group;
 pub mod insertion;
 pub mod io;
 pub mod material;
+pub mod measure;
 pub mod neighbor;
 pub mod particles;
 pub mod problems;
+pub mod servo;
 pub mod sim;
+pub mod steady;
 pub mod vec3;
 pub mod wall;
 
