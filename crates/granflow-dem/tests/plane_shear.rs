@@ -3,7 +3,9 @@
 //! The full thesis cases (Tables 3.2 and 4.1, ≥ 4 s of shearing each) are in
 //! `plane_shear_thesis.rs`, behind `#[ignore]`.
 
-use granflow_dem::cells::plane_shear::{ControlMode, Observables, Phase, PlaneShearCell, PlaneShearConfig};
+use granflow_dem::cells::plane_shear::{
+    ControlMode, Observables, Phase, PlaneShearCell, PlaneShearConfig, SUMMARY_KEYS,
+};
 
 /// A small, short cell: 5d × 5d (231 flowing spheres, the App. A.1 fill), 1000-step ramp
 /// increments, `shear` seconds at the full velocity.
@@ -119,19 +121,7 @@ fn summary_is_complete_and_in_range() {
     let s = cell.run_to_end().expect("run");
     let v = serde_json::to_value(&s).expect("json");
     let m = v.as_object().expect("object");
-    for key in [
-        "void_ratio",
-        "sigma_z",
-        "tau_xz",
-        "mu",
-        "shear_rate",
-        "shear_velocity",
-        "inertial_number",
-        "inverse_savage",
-        "granular_temperature",
-        "coordination_number",
-        "sliding_fraction",
-    ] {
+    for key in SUMMARY_KEYS {
         let x = m[key].as_f64().unwrap_or(f64::NAN);
         let e = m[&format!("{key}_err")].as_f64().unwrap_or(f64::NAN);
         assert!(x.is_finite() && e.is_finite() && e >= 0.0, "{key} = {x} ± {e}");

@@ -12,7 +12,8 @@
 //! - the shear rate is within 3 % of the thesis's: the bottom velocities were chosen from
 //!   earlier runs to give the thesis's shear rate (docs/plane-shear.md), so this checks that the
 //!   configs still produce their state, not the physics;
-//! - quasi-static: μ within 0.02 of the thesis's critical-state μcs = 0.34 (Table 5.1 / Ch. 5);
+//! - quasi-static: μ within 0.02 of the thesis's critical-state μcs = 0.34 and e within 0.03 of
+//!   its critical state line e_cs = 0.85 − 0.027 log10 σz (Tables 6.1, 6.3; Eq. 6.3a);
 //! - Bagnold scaling: d = 1 mm and d = 40 mm at the same dimensionless state give the same
 //!   void ratio, Sa⁻¹ and μ within three combined standard errors.
 //!
@@ -127,8 +128,14 @@ fn quasi_static_friction_is_the_critical_state_friction() {
     assert!((s.sigma_z_wall / s.sigma_z_applied - 1.0).abs() < 0.015);
     assert!((s.sigma_z / s.sigma_z_wall - 1.0).abs() < 0.03);
     assert!(s.inertial_number < 0.02, "I = {}: not quasi-static", s.inertial_number);
-    // Thesis Ch. 5: critical-state friction μcs = 0.34 (φcs = 18.8°) of the polystyrene beads.
-    assert!((s.mu - 0.34).abs() < 0.02, "mu = {} ± {}", s.mu, s.mu_err);
+    // The thesis's critical state line of the polystyrene beads, fitted to its simulations
+    // (Tables 6.1 and 6.3: Γ = 0.85, λ = 0.027, μcs = 0.34): μ within 0.02 of μcs and e within
+    // 0.03 of e_cs(σz) = Γ − λ log10 σz (Eq. 6.3a; 0.715 at 100 kPa).
+    let csl = granflow_rheology::presets::preset("table-6.3").expect("preset").critical_state;
+    assert!((s.mu - csl.friction).abs() < 0.02, "mu = {} ± {} vs {}", s.mu, s.mu_err, csl.friction);
+    let ecs = csl.critical_void_ratio(s.sigma_z).expect("e_cs");
+    eprintln!("  e_cs(sigma_z) = {ecs:.4} (Eq. 6.3a, Table 6.3)");
+    assert!((s.void_ratio - ecs).abs() < 0.03, "e = {} vs e_cs = {ecs}", s.void_ratio);
 }
 
 /// Case C at d = 40 mm and the same experiment at d = 1 mm (all times / 40): the same

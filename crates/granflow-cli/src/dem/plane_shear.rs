@@ -304,6 +304,7 @@ fn plot_timeseries(out: &Path, cell: &PlaneShearCell, s: &Summary) -> anyhow::Re
 #[cfg(test)]
 mod tests {
     use super::*;
+    use granflow_dem::cells::plane_shear::SUMMARY_KEYS;
 
     /// A tiny, fast cell (5d × 5d, 231 spheres, short set-up and shearing).
     fn cfg(min_shear: f64) -> String {
@@ -367,19 +368,7 @@ consolidation_steps = 1000
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("read"))
                 .expect("json");
-        for k in [
-            "void_ratio",
-            "sigma_z",
-            "tau_xz",
-            "mu",
-            "shear_rate",
-            "shear_velocity",
-            "inertial_number",
-            "inverse_savage",
-            "granular_temperature",
-            "coordination_number",
-            "sliding_fraction",
-        ] {
+        for k in SUMMARY_KEYS {
             assert!(s[k].is_number() && s[format!("{k}_err")].is_number(), "{k}");
         }
         for k in ["steady_state_time", "simulated_time", "wall_seconds"] {

@@ -655,6 +655,22 @@ pub struct Progress {
     pub shear_time: f64,
 }
 
+/// The steady-state values every summary carries, each with an `_err` twin (issue 5: the keys
+/// of `summary.json`).
+pub const SUMMARY_KEYS: [&str; 11] = [
+    "void_ratio",
+    "sigma_z",
+    "tau_xz",
+    "mu",
+    "shear_rate",
+    "shear_velocity",
+    "inertial_number",
+    "inverse_savage",
+    "granular_temperature",
+    "coordination_number",
+    "sliding_fraction",
+];
+
 /// Steady-state results (summary.json). Every value has an `_err` twin: its standard error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
