@@ -10,7 +10,7 @@
 //!   shift vectors. (The history is keyed by the unordered pair of ids; see `sim`.)
 //! * Pairs are produced in particle order, block by block in parallel and concatenated in block
 //!   order, so the list (and everything summed over it) is identical for any thread count.
-//! * [`pair_starts`] gives each particle's range of pairs as `a`.
+//! * [`pair_starts_into`] gives each particle's range of pairs as `a`.
 
 use rayon::prelude::*;
 
@@ -205,12 +205,8 @@ impl CellGrid {
     }
 }
 
-/// Finds all pairs with |x_b + shift − x_a| < R_a + R_b + skin, skipping pairs of two
-/// non-free spheres. Each sphere is scanned against its own cell and the 13 forward
-/// neighbours of the half stencil (every unordered cell pair once); the candidates' positions
-/// are read from a copy in cell order, so each cell's members are contiguous in memory. Blocks
-/// of spheres run in parallel and are concatenated in order, so the list (sphere-major, then
-/// stencil and cell order) is independent of the thread count.
+/// [`find_pairs_into`] into new columns (tests).
+#[cfg(test)]
 pub(crate) fn find_pairs(
     domain: &Domain,
     positions: &[Vec3],
@@ -218,9 +214,33 @@ pub(crate) fn find_pairs(
     free: &[bool],
     skin: f64,
 ) -> PairColumns {
+    let mut out = PairColumns::default();
+    find_pairs_into(domain, positions, radius, free, skin, &mut out);
+    out
+}
+
+/// Finds all pairs with |x_b + shift − x_a| < R_a + R_b + skin, skipping pairs of two
+/// non-free spheres. Each sphere is scanned against its own cell and the 13 forward
+/// neighbours of the half stencil (every unordered cell pair once); the candidates' positions
+/// are read from a copy in cell order, so each cell's members are contiguous in memory. Blocks
+/// of spheres run in parallel and are concatenated in order, so the list (sphere-major, then
+/// stencil and cell order) is independent of the thread count.
+///
+/// `out`'s columns are cleared first and their capacity is reused.
+pub(crate) fn find_pairs_into(
+    domain: &Domain,
+    positions: &[Vec3],
+    radius: &[f64],
+    free: &[bool],
+    skin: f64,
+    out: &mut PairColumns,
+) {
+    out.a.clear();
+    out.b.clear();
+    out.shift.clear();
     let n = positions.len();
     if n == 0 {
-        return PairColumns::default();
+        return;
     }
     let rmax = radius.iter().cloned().fold(0.0, f64::max);
     let grid = CellGrid::new(domain, positions, 2.0 * rmax + skin);
@@ -310,11 +330,9 @@ pub(crate) fn find_pairs(
         })
         .collect();
     let total = blocks.iter().map(|b| b.0.len()).sum();
-    let mut out = PairColumns {
-        a: Vec::with_capacity(total),
-        b: Vec::with_capacity(total),
-        shift: Vec::with_capacity(total),
-    };
+    out.a.reserve(total);
+    out.b.reserve(total);
+    out.shift.reserve(total);
     let mut i = 0u32;
     for (bs, shs, counts) in blocks {
         out.b.extend_from_slice(&bs);
@@ -324,21 +342,20 @@ pub(crate) fn find_pairs(
             i += 1;
         }
     }
-    out
 }
 
-/// First pair of each particle in a pair list sorted by `a` (n + 1 entries): particle i's pairs
-/// as `a` are `start[i] .. start[i + 1]`.
-pub(crate) fn pair_starts(n: usize, pairs_a: &[u32]) -> Vec<u32> {
+/// First pair of each particle in a pair list sorted by `a`, into `start` (n + 1 entries):
+/// particle i's pairs as `a` are `start[i] .. start[i + 1]`.
+pub(crate) fn pair_starts_into(n: usize, pairs_a: &[u32], start: &mut Vec<u32>) {
     debug_assert!(pairs_a.windows(2).all(|w| w[0] <= w[1]), "pairs must be sorted by a");
-    let mut start = vec![0u32; n + 1];
+    start.clear();
+    start.resize(n + 1, 0);
     for &a in pairs_a {
         start[a as usize + 1] += 1;
     }
     for k in 0..n {
         start[k + 1] += start[k];
     }
-    start
 }
 
 #[cfg(test)]

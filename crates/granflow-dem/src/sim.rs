@@ -101,11 +101,23 @@ impl PairList {
         self.state[k] = s.state;
     }
 
+    /// Zeroes the outputs of `n` pairs, reusing the columns' memory.
     fn reset_outputs(&mut self, n: usize) {
-        self.state = vec![0; n];
-        self.hist = vec![[0.0; 3]; n];
-        self.out = vec![[0.0; 6]; n];
-        self.normal_force = vec![0.0; n];
+        fn zero<T: Copy + Default>(v: &mut Vec<T>, n: usize) {
+            v.clear();
+            v.resize(n, T::default());
+        }
+        zero(&mut self.state, n);
+        zero(&mut self.hist, n);
+        zero(&mut self.out, n);
+        zero(&mut self.normal_force, n);
+    }
+
+    /// Index of the pair stored as (a, b), if any.
+    #[inline]
+    fn find(&self, a: u32, b: u32) -> Option<usize> {
+        let (k0, k1) = (self.a_start[a as usize] as usize, self.a_start[a as usize + 1] as usize);
+        self.b[k0..k1].iter().position(|&x| x == b).map(|j| k0 + j)
     }
 }
 
@@ -244,6 +256,9 @@ pub struct Simulation {
     ref_positions: Vec<Vec3>,
     wall_ref_points: Vec<Vec3>,
     pairs: PairList,
+    /// The previous pair list (read for the history transfer at a rebuild; its buffers are
+    /// reused for the next list).
+    spare: PairList,
     wall_pairs: WallList,
     list_valid: bool,
     forces_valid: bool,
@@ -254,8 +269,9 @@ pub struct Simulation {
     kin: Vec<Line>,
     /// Reused accumulator of the one-thread force scatter (force, n × Ft).
     scratch: Vec<Line>,
-    /// Per force-pass chunk, its contributions to spheres of other chunks (reused buffers).
-    outbox: Vec<Vec<CrossEntry>>,
+    /// Per force-pass chunk, its contributions to spheres of other chunks and its list of
+    /// touching pairs (reused buffers).
+    outbox: Vec<ChunkBufs>,
     /// Random stream owned by the simulation (for controllers and insertions during a run);
     /// saved in checkpoints.
     pub rng: Xoshiro256PlusPlus,
@@ -310,6 +326,7 @@ impl Simulation {
             ref_positions: Vec::new(),
             wall_ref_points: Vec::new(),
             pairs: PairList::default(),
+            spare: PairList::default(),
             wall_pairs: WallList::default(),
             list_valid: false,
             forces_valid: false,
@@ -716,21 +733,17 @@ impl Simulation {
         }
     }
 
-    /// Refreshes the hot copies of every sphere.
+    /// Refreshes the hot copies of every sphere (in place: no allocation).
     fn pack_all(&mut self) {
         let p = &self.particles;
-        self.geo = (0..p.len())
-            .map(|k| {
-                let x = p.position[k];
-                Geo([x[0], x[1], x[2], p.radius[k]])
-            })
-            .collect();
-        self.kin = (0..p.len())
-            .map(|k| {
-                let (v, w) = (p.velocity[k], p.spin[k]);
-                Line([v[0], v[1], v[2], w[0], w[1], w[2], self.eff_inv_mass[k], p.species[k] as f64])
-            })
-            .collect();
+        let n = p.len();
+        self.geo.resize(n, Geo::default());
+        self.kin.resize(n, Line::default());
+        for (k, (g, l)) in self.geo.iter_mut().zip(self.kin.iter_mut()).enumerate() {
+            let (x, v, w) = (p.position[k], p.velocity[k], p.spin[k]);
+            *g = Geo([x[0], x[1], x[2], p.radius[k]]);
+            *l = Line([v[0], v[1], v[2], w[0], w[1], w[2], self.eff_inv_mass[k], p.species[k] as f64]);
+        }
     }
 
     /// The displacements since the last build of all spheres, given those of the free ones
@@ -783,20 +796,33 @@ impl Simulation {
     fn rebuild(&mut self, allow_sort: bool) {
         let domain = self.cfg.domain;
         self.particles.position.par_iter_mut().for_each(|x| *x = domain.wrap(*x));
-        // Contact history of the old list, taken before any re-sort changes the indices.
-        let mut old = self.take_history();
+        // Contact history of the old lists, taken before any re-sort changes the indices.
+        let mut live = self.live_pairs();
+        let walls_old = self.take_wall_history();
         if allow_sort && self.cfg.sort_interval > 0 {
             self.rebuilds_since_sort += 1;
             // Sort at the very first build too: input files often list spheres in no spatial order.
             if self.rebuilds_since_sort >= self.cfg.sort_interval || self.rebuilds == 0 {
                 self.rebuilds_since_sort = 0;
                 let order = self.spatial_sort();
-                old.0.renumber(&order);
+                let mut inv = vec![0u32; order.len()];
+                for (k, &o) in order.iter().enumerate() {
+                    inv[o as usize] = k as u32;
+                }
+                for e in &mut live {
+                    e.0 = inv[e.0 as usize];
+                    e.1 = inv[e.1 as usize];
+                }
             }
         }
-        let positions = self.particles.position.clone();
+        // The old list becomes the spare (read below for the history); the new one is built
+        // in the spare's buffers, so that a rebuild allocates (and page-faults) nothing.
+        std::mem::swap(&mut self.pairs, &mut self.spare);
+        let mut positions = std::mem::take(&mut self.ref_positions);
+        positions.clone_from(&self.particles.position);
         self.build_lists(&positions);
-        self.apply_history(&old.0, &old.1);
+        self.transfer_pair_history(&live);
+        self.apply_wall_history(&walls_old);
         self.ref_positions = positions;
         self.wall_ref_points = self.walls.iter().map(|w| w.point).collect();
         self.list_valid = true;
@@ -817,16 +843,19 @@ impl Simulation {
         order
     }
 
-    /// The live contacts of the current lists: pairs per particle index, walls keyed by
-    /// (sphere id, wall index), sorted.
-    fn take_history(&self) -> (OldContacts, KeyedSlots) {
-        let ids = &self.particles.id;
+    /// The live pairs of the current list (in contact, or with a non-zero history) as
+    /// (a, b, pair index), in pair order.
+    fn live_pairs(&self) -> Vec<(u32, u32, u32)> {
         let pl = &self.pairs;
-        let live: Vec<(u32, u32, Slot)> = (0..pl.len())
+        (0..pl.len())
             .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.hist[k] != [0.0; 3])
-            .map(|k| (pl.a[k], pl.b[k], pl.slot(k)))
-            .collect();
-        let ph = OldContacts::new(self.particles.len(), live);
+            .map(|k| (pl.a[k], pl.b[k], k as u32))
+            .collect()
+    }
+
+    /// The live wall contacts keyed by (sphere id, wall index), sorted.
+    fn take_wall_history(&self) -> KeyedSlots {
+        let ids = &self.particles.id;
         let mut wh: Vec<(u64, Slot)> = self
             .wall_pairs
             .p
@@ -837,20 +866,27 @@ impl Simulation {
             .map(|((&p, &w), s)| (pair_key(ids[p as usize], w as u32), *s))
             .collect();
         wh.sort_unstable_by_key(|e| e.0);
-        (ph, wh)
+        wh
     }
 
-    fn apply_history(&mut self, ph: &OldContacts, wh: &[(u64, Slot)]) {
-        let ids = &self.particles.id;
-        if !ph.is_empty() {
-            let pl = &mut self.pairs;
-            for k in 0..pl.a.len() {
-                let (a, b) = (pl.a[k], pl.b[k]);
-                if let Some(s) = ph.find(a, b) {
-                    pl.set_slot(k, &s);
-                }
+    /// Carries the slots of the old list's live pairs (`self.spare`; `live` holds their
+    /// current indices and old pair index) to the same unordered pairs of the new list,
+    /// flipped when the new list stores the pair the other way round. Only the live pairs are
+    /// looked up (a fifth of the list), each among the few pairs of one sphere.
+    fn transfer_pair_history(&mut self, live: &[(u32, u32, u32)]) {
+        let (new, old) = (&mut self.pairs, &self.spare);
+        for &(a, b, k) in live {
+            let s = old.slot(k as usize);
+            if let Some(j) = new.find(a, b) {
+                new.set_slot(j, &s);
+            } else if let Some(j) = new.find(b, a) {
+                new.set_slot(j, &s.flipped());
             }
         }
+    }
+
+    fn apply_wall_history(&mut self, wh: &[(u64, Slot)]) {
+        let ids = &self.particles.id;
         for k in 0..self.wall_pairs.p.len() {
             let key = pair_key(ids[self.wall_pairs.p[k] as usize], self.wall_pairs.w[k] as u32);
             if let Ok(pos) = wh.binary_search_by_key(&key, |e| e.0) {
@@ -861,13 +897,26 @@ impl Simulation {
 
     fn build_lists(&mut self, positions: &[Vec3]) {
         let p = &self.particles;
-        let found = neighbor::find_pairs(&self.cfg.domain, positions, &p.radius, &self.free, self.cfg.skin);
         let pl = &mut self.pairs;
-        pl.reset_outputs(found.a.len());
+        // The search fills the list's own columns (their capacity is reused).
+        let mut found = neighbor::PairColumns {
+            a: std::mem::take(&mut pl.a),
+            b: std::mem::take(&mut pl.b),
+            shift: std::mem::take(&mut pl.shift),
+        };
+        neighbor::find_pairs_into(
+            &self.cfg.domain,
+            positions,
+            &p.radius,
+            &self.free,
+            self.cfg.skin,
+            &mut found,
+        );
         pl.a = found.a;
         pl.b = found.b;
         pl.shift = found.shift;
-        pl.a_start = neighbor::pair_starts(p.len(), &pl.a);
+        pl.reset_outputs(pl.a.len());
+        neighbor::pair_starts_into(p.len(), &pl.a, &mut pl.a_start);
         // Wall candidates: centre within R + skin of the plane (particle order, then wall order).
         let wl = &mut self.wall_pairs;
         wl.p.clear();
@@ -937,7 +986,7 @@ impl Simulation {
         // write each other's data.
         let acc = &mut self.scratch;
         acc.resize(n, Line::default());
-        self.outbox.resize_with(nchunks, Vec::new);
+        self.outbox.resize_with(nchunks, ChunkBufs::default);
         let cols = PairCols {
             state: &mut pl.state,
             hist: &mut pl.hist,
@@ -950,7 +999,7 @@ impl Simulation {
         // derived from the thread count), so every sum is formed in the same order for any
         // number of threads: results are bit-identical.
         for ob in &self.outbox {
-            for e in ob {
+            for e in &ob.cross {
                 let a = &mut acc[e.b as usize].0;
                 for c in 0..3 {
                     a[c] -= e.v[c];
@@ -1453,8 +1502,11 @@ fn prefetch<T>(x: &T) {
 /// define the order of every force sum (see `force_pass_with`).
 const CHUNK: usize = 2048;
 
-/// How many pairs ahead the force pass prefetches partner data.
+/// How many pairs ahead the distance sweep of the force pass prefetches partner positions.
 const AHEAD: usize = 12;
+
+/// How many contacts ahead the contact sweep prefetches partner kinematics and history.
+const AHEAD2: usize = 4;
 
 /// What the pair kernel reads in the force pass.
 struct PassCtx<'a, K> {
@@ -1490,6 +1542,15 @@ impl<'a> PairCols<'a> {
     }
 }
 
+/// Reused buffers of one force-pass chunk.
+#[derive(Clone, Debug, Default)]
+struct ChunkBufs {
+    /// Its contributions to spheres of other chunks, in pair order.
+    cross: Vec<CrossEntry>,
+    /// The touching pairs found by the distance sweep: (pair index in the chunk) << 32 | a.
+    hits: Vec<u64>,
+}
+
 /// A contribution of a pair to a sphere `b` of another chunk: −(force on a), n × Ft.
 #[derive(Clone, Copy, Debug)]
 struct CrossEntry {
@@ -1501,14 +1562,7 @@ impl<K: ContactKernel> PassCtx<'_, K> {
     /// Runs chunks `c0 .. c1` (`cols` and `acc` cover exactly their pairs and particles),
     /// splitting the range in halves for rayon; the arithmetic of each chunk is the same
     /// however the halves are scheduled.
-    fn chunks(
-        &self,
-        c0: usize,
-        c1: usize,
-        cols: PairCols<'_>,
-        acc: &mut [Line],
-        outbox: &mut [Vec<CrossEntry>],
-    ) {
+    fn chunks(&self, c0: usize, c1: usize, cols: PairCols<'_>, acc: &mut [Line], outbox: &mut [ChunkBufs]) {
         match c1 - c0 {
             0 => {}
             1 => self.chunk(c0, cols, acc, &mut outbox[0]),
@@ -1528,67 +1582,95 @@ impl<K: ContactKernel> PassCtx<'_, K> {
     /// One chunk: particles `c·CHUNK ..` (`acc.len()` of them) and their pairs as `a`, in pair
     /// order. Each particle's accumulator receives, in pair order, the contributions of the
     /// chunk's pairs to it (as `a` or as `b`).
-    fn chunk(&self, c: usize, cols: PairCols<'_>, acc: &mut [Line], outbox: &mut Vec<CrossEntry>) {
+    ///
+    /// Two sweeps: the first checks the distance of every pair and appends the touching ones
+    /// to `bufs.hits` without a branch on the outcome (about one pair in five touches, in no
+    /// pattern a branch predictor could learn); the second evaluates the touching pairs in
+    /// the same (pair) order, so every sum is formed exactly as in a single sweep, while the
+    /// long dependency chains of consecutive contacts (square roots, divisions) overlap
+    /// instead of being cut by mispredicted branches.
+    fn chunk(&self, c: usize, cols: PairCols<'_>, acc: &mut [Line], bufs: &mut ChunkBufs) {
         let lo = c * CHUNK;
+        let hi = lo + acc.len();
         let p0 = self.a_start[lo] as usize;
-        outbox.clear();
+        let np = self.a_start[hi] as usize - p0;
+        bufs.cross.clear();
+        let hits = &mut bufs.hits;
+        if hits.len() < np {
+            hits.resize(np, 0);
+        }
         for l in acc.iter_mut() {
             *l = Line::default();
         }
-        for i in lo..lo + acc.len() {
-            let (k0, k1) = (self.a_start[i] as usize, self.a_start[i + 1] as usize);
+        let PairCols { state, hist, out, fnorm } = cols;
+        assert!(state.len() == np && hist.len() == np && out.len() == np && fnorm.len() == np);
+        let pb = &self.pb[p0..p0 + np];
+        let psh = &self.psh[p0..p0 + np];
+        // Sweep 1: distances. `hits` receives (pair index in the chunk) << 32 | a.
+        let mut nh = 0;
+        for i in lo..hi {
+            let (k0, k1) = (self.a_start[i] as usize - p0, self.a_start[i + 1] as usize - p0);
             let xa = self.geo[i].0;
-            let pb = &self.pb[k0..k1];
-            let psh = &self.psh[k0..k1];
-            let m = pb.len();
-            let state = &mut cols.state[k0 - p0..k1 - p0];
-            let hist = &mut cols.hist[k0 - p0..k1 - p0];
-            let out = &mut cols.out[k0 - p0..k1 - p0];
-            let fnorm = &mut cols.fnorm[k0 - p0..k1 - p0];
-            assert!(psh.len() == m && state.len() == m && hist.len() == m && out.len() == m);
-            assert!(fnorm.len() == m);
-            // The particle's own sum continues its accumulator (contributions of earlier
-            // pairs of the chunk in which it is `b`), so the order stays pair order.
-            let mut s = acc[i - lo].0;
-            for j in 0..m {
-                if let Some(&bn) = self.pb.get(k0 + j + AHEAD) {
+            for j in k0..k1 {
+                if let Some(&bn) = pb.get(j + AHEAD) {
                     // The partner of a pair a few iterations ahead: its data arrive while this
-                    // pair is computed (the pass is bound by the latency of these loads).
-                    let bn = bn as usize;
-                    prefetch(&self.geo[bn]);
-                    prefetch(&self.kin[bn]);
+                    // pair is checked (the sweep is bound by the latency of these loads).
+                    prefetch(&self.geo[bn as usize]);
                 }
-                let b = pb[j] as usize;
-                let xb = &self.geo[b].0;
+                let xb = &self.geo[pb[j] as usize].0;
                 let sh = &self.shifts[psh[j] as usize];
                 let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
                 let rsum = xa[3] + xb[3];
                 let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                if r2 < rsum * rsum {
-                    let o =
-                        self.contact(i, b, d, r2, &mut state[j], &mut hist[j], &mut out[j], &mut fnorm[j]);
-                    for c in 0..3 {
-                        s[c] += o[c];
-                        s[c + 3] += o[c + 3];
-                    }
-                    if let Some(fb) = acc.get_mut(b.wrapping_sub(lo)) {
-                        // `b` is in this chunk (b ≠ i: no sphere pairs with itself).
-                        let fb = &mut fb.0;
-                        for c in 0..3 {
-                            fb[c] -= o[c];
-                            fb[c + 3] += o[c + 3];
-                        }
-                    } else {
-                        outbox.push(CrossEntry { b: b as u32, v: o });
-                    }
-                } else if state[j] != 0 {
+                let touching = r2 < rsum * rsum;
+                // Written always, kept only when touching (the next write lands on it
+                // otherwise): no branch on `touching`.
+                hits[nh] = (j as u64) << 32 | i as u64;
+                nh += touching as usize;
+                // A contact that just opened: clear its slot (rare, so well predicted; `&`
+                // instead of `&&` keeps `touching` out of the branch).
+                if !touching & (state[j] != 0) {
                     state[j] = 0;
                     hist[j] = [0.0; 3];
                     out[j] = [0.0; 6];
                     fnorm[j] = 0.0;
                 }
             }
-            acc[i - lo].0 = s;
+        }
+        // Sweep 2: the touching pairs, in pair order.
+        for h in 0..nh {
+            if let Some(&e) = hits[..nh].get(h + AHEAD2) {
+                // Partner kinematics and the pair's history of a contact a few ahead.
+                let j = (e >> 32) as usize;
+                prefetch(&self.kin[pb[j] as usize]);
+                prefetch(&hist[j]);
+                prefetch(&out[j]);
+            }
+            let e = hits[h];
+            let (j, i) = ((e >> 32) as usize, (e & 0xffff_ffff) as usize);
+            let b = pb[j] as usize;
+            // The same arithmetic as in sweep 1 (bit for bit the same d and r2).
+            let xa = &self.geo[i].0;
+            let xb = &self.geo[b].0;
+            let sh = &self.shifts[psh[j] as usize];
+            let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let o = self.contact(i, b, d, r2, &mut state[j], &mut hist[j], &mut out[j], &mut fnorm[j]);
+            let fa = &mut acc[i - lo].0;
+            for c in 0..3 {
+                fa[c] += o[c];
+                fa[c + 3] += o[c + 3];
+            }
+            if let Some(fb) = acc.get_mut(b.wrapping_sub(lo)) {
+                // `b` is in this chunk (b ≠ i: no sphere pairs with itself).
+                let fb = &mut fb.0;
+                for c in 0..3 {
+                    fb[c] -= o[c];
+                    fb[c + 3] += o[c + 3];
+                }
+            } else {
+                bufs.cross.push(CrossEntry { b: b as u32, v: o });
+            }
         }
     }
 
@@ -1633,62 +1715,6 @@ impl<K: ContactKernel> PassCtx<'_, K> {
         *fnorm = o.normal_force;
         *state = IN_CONTACT | if o.sliding { SLIDING } else { 0 };
         *out
-    }
-}
-
-/// Live contacts of an old pair list, indexed by the lower particle index of each pair (a
-/// CSR), for the history transfer at a rebuild: each new pair looks among the few old
-/// contacts of its lower-index sphere — local, no hashing, no global sort.
-struct OldContacts {
-    start: Vec<u32>,
-    /// (higher index, slot seen from the lower index).
-    entries: Vec<(u32, Slot)>,
-}
-
-impl OldContacts {
-    fn new(n: usize, live: Vec<(u32, u32, Slot)>) -> Self {
-        let mut start = vec![0u32; n + 1];
-        for (a, b, _) in &live {
-            start[(*a).min(*b) as usize + 1] += 1;
-        }
-        for k in 0..n {
-            start[k + 1] += start[k];
-        }
-        let mut fill = start.clone();
-        let mut entries = vec![(0u32, Slot::default()); live.len()];
-        for (a, b, s) in live {
-            let (lo, hi, s) = if a < b { (a, b, s) } else { (b, a, s.flipped()) };
-            entries[fill[lo as usize] as usize] = (hi, s);
-            fill[lo as usize] += 1;
-        }
-        Self { start, entries }
-    }
-
-    fn is_empty(&self) -> bool {
-        self.entries.is_empty()
-    }
-
-    /// Maps the indices through a re-sort (new index k held old index `order[k]`).
-    fn renumber(&mut self, order: &[u32]) {
-        let mut inv = vec![0u32; order.len()];
-        for (k, &o) in order.iter().enumerate() {
-            inv[o as usize] = k as u32;
-        }
-        let mut live = Vec::with_capacity(self.entries.len());
-        for lo in 0..order.len() {
-            for &(hi, s) in &self.entries[self.start[lo] as usize..self.start[lo + 1] as usize] {
-                live.push((inv[lo], inv[hi as usize], s));
-            }
-        }
-        *self = OldContacts::new(order.len(), live);
-    }
-
-    /// The old slot of pair (a, b), seen from `a`.
-    #[inline]
-    fn find(&self, a: u32, b: u32) -> Option<Slot> {
-        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let e = &self.entries[self.start[lo as usize] as usize..self.start[lo as usize + 1] as usize];
-        e.iter().find(|(h, _)| *h == hi).map(|&(_, s)| if a == lo { s } else { s.flipped() })
     }
 }
 
@@ -1964,7 +1990,7 @@ mod tests {
                     let mut cross = 0;
                     for _ in 0..150 {
                         sim.step().unwrap();
-                        cross += sim.outbox.iter().map(|o| o.len()).sum::<usize>();
+                        cross += sim.outbox.iter().map(|o| o.cross.len()).sum::<usize>();
                     }
                     (bits(&sim), cross, sim.rebuild_count())
                 })
