@@ -41,6 +41,7 @@ pub mod error;
 pub mod group;
 pub mod insertion;
 pub mod io;
+mod lanes;
 pub mod material;
 pub mod measure;
 pub mod neighbor;

@@ -19,7 +19,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::{ContactKernel, ContactModel, LawTable, PairInput, WallContactSpec};
+use crate::contact::{ContactKernel, ContactModel, LawTable, PairInput, PairOutput, WallContactSpec};
 use crate::domain::Domain;
 use crate::error::{DemError, check_range};
 use crate::group::{Group, GroupId, Load, Motion};
@@ -54,7 +54,9 @@ pub(crate) struct Slot {
     pub hist: Vec3,
     /// Force on `a`, N.
     pub force: Vec3,
-    /// n × Ft, N (torque on a sphere = its radius × this).
+    /// n × Ft, N (torque on a sphere = its radius × this). Kept for wall contacts only: the
+    /// pair list does not store it (the force pass adds it to the spheres' sums directly and
+    /// nothing reads it later), so pair slots carry zero.
     pub cross: Vec3,
     /// Total normal force, N.
     pub normal_force: f64,
@@ -62,18 +64,30 @@ pub(crate) struct Slot {
     pub state: u8,
 }
 
+/// What the force pass keeps of a pair in contact: its history and its outputs, in one
+/// 64-byte cache line, so that a contact touches one line of the pair data (the pass is bound
+/// by memory traffic; separate columns cost three or four lines per contact).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+struct PairRec {
+    /// Contact history (law specific), in `a`'s frame.
+    hist: Vec3,
+    /// Force on `a`, N.
+    force: Vec3,
+    /// Total normal force, N.
+    normal_force: f64,
+}
+
 /// The Verlet pair list with its per-pair outputs, as parallel columns so that the force pass
 /// touches only what it needs: pairs out of contact read the geometry and their state byte
-/// only; the gather reads `out` (force on `a` and n × Ft) of pairs in contact.
+/// only; pairs in contact also their record.
 #[derive(Clone, Debug, Default)]
 struct PairList {
     a: Vec<u32>,
     b: Vec<u32>,
     shift: Vec<u8>,
     state: Vec<u8>,
-    hist: Vec<Vec3>,
-    out: Vec<[f64; 6]>,
-    normal_force: Vec<f64>,
+    rec: Vec<PairRec>,
     /// First pair of each particle as `a` (pairs are sorted by `a`); n + 1 entries.
     a_start: Vec<u32>,
 }
@@ -84,20 +98,18 @@ impl PairList {
     }
 
     fn slot(&self, k: usize) -> Slot {
-        let o = self.out[k];
+        let r = &self.rec[k];
         Slot {
-            hist: self.hist[k],
-            force: [o[0], o[1], o[2]],
-            cross: [o[3], o[4], o[5]],
-            normal_force: self.normal_force[k],
+            hist: r.hist,
+            force: r.force,
+            cross: [0.0; 3],
+            normal_force: r.normal_force,
             state: self.state[k],
         }
     }
 
     fn set_slot(&mut self, k: usize, s: &Slot) {
-        self.hist[k] = s.hist;
-        self.out[k] = [s.force[0], s.force[1], s.force[2], s.cross[0], s.cross[1], s.cross[2]];
-        self.normal_force[k] = s.normal_force;
+        self.rec[k] = PairRec { hist: s.hist, force: s.force, normal_force: s.normal_force };
         self.state[k] = s.state;
     }
 
@@ -108,9 +120,7 @@ impl PairList {
             v.resize(n, T::default());
         }
         zero(&mut self.state, n);
-        zero(&mut self.hist, n);
-        zero(&mut self.out, n);
-        zero(&mut self.normal_force, n);
+        zero(&mut self.rec, n);
     }
 
     /// Index of the pair stored as (a, b), if any.
@@ -848,7 +858,7 @@ impl Simulation {
     fn live_pairs(&self) -> Vec<(u32, u32, u32)> {
         let pl = &self.pairs;
         (0..pl.len())
-            .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.hist[k] != [0.0; 3])
+            .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.rec[k].hist != [0.0; 3])
             .map(|k| (pl.a[k], pl.b[k], k as u32))
             .collect()
     }
@@ -987,12 +997,7 @@ impl Simulation {
         let acc = &mut self.scratch;
         acc.resize(n, Line::default());
         self.outbox.resize_with(nchunks, ChunkBufs::default);
-        let cols = PairCols {
-            state: &mut pl.state,
-            hist: &mut pl.hist,
-            out: &mut pl.out,
-            fnorm: &mut pl.normal_force,
-        };
+        let cols = PairCols { state: &mut pl.state, rec: &mut pl.rec };
         ctx.chunks(0, nchunks, cols, acc, &mut self.outbox);
         // Phase 2: the outboxes in chunk order, i.e. every cross-chunk contribution in pair
         // order (few: the pairs across chunk borders that touch). The chunks are fixed (never
@@ -1506,7 +1511,7 @@ const CHUNK: usize = 2048;
 const AHEAD: usize = 12;
 
 /// How many contacts ahead the contact sweep prefetches partner kinematics and history.
-const AHEAD2: usize = 4;
+const AHEAD2: usize = 8;
 
 /// What the pair kernel reads in the force pass.
 struct PassCtx<'a, K> {
@@ -1524,21 +1529,14 @@ struct PassCtx<'a, K> {
 /// The per-pair output columns of a contiguous range of pairs.
 struct PairCols<'a> {
     state: &'a mut [u8],
-    hist: &'a mut [Vec3],
-    out: &'a mut [[f64; 6]],
-    fnorm: &'a mut [f64],
+    rec: &'a mut [PairRec],
 }
 
 impl<'a> PairCols<'a> {
     fn split_at(self, mid: usize) -> (PairCols<'a>, PairCols<'a>) {
         let (s0, s1) = self.state.split_at_mut(mid);
-        let (h0, h1) = self.hist.split_at_mut(mid);
-        let (o0, o1) = self.out.split_at_mut(mid);
-        let (f0, f1) = self.fnorm.split_at_mut(mid);
-        (
-            PairCols { state: s0, hist: h0, out: o0, fnorm: f0 },
-            PairCols { state: s1, hist: h1, out: o1, fnorm: f1 },
-        )
+        let (r0, r1) = self.rec.split_at_mut(mid);
+        (PairCols { state: s0, rec: r0 }, PairCols { state: s1, rec: r1 })
     }
 }
 
@@ -1602,8 +1600,8 @@ impl<K: ContactKernel> PassCtx<'_, K> {
         for l in acc.iter_mut() {
             *l = Line::default();
         }
-        let PairCols { state, hist, out, fnorm } = cols;
-        assert!(state.len() == np && hist.len() == np && out.len() == np && fnorm.len() == np);
+        let PairCols { state, rec } = cols;
+        assert!(state.len() == np && rec.len() == np);
         let pb = &self.pb[p0..p0 + np];
         let psh = &self.psh[p0..p0 + np];
         // Sweep 1: distances. `hits` receives (pair index in the chunk) << 32 | a.
@@ -1631,65 +1629,57 @@ impl<K: ContactKernel> PassCtx<'_, K> {
                 // instead of `&&` keeps `touching` out of the branch).
                 if !touching & (state[j] != 0) {
                     state[j] = 0;
-                    hist[j] = [0.0; 3];
-                    out[j] = [0.0; 6];
-                    fnorm[j] = 0.0;
+                    rec[j] = PairRec::default();
                 }
             }
         }
-        // Sweep 2: the touching pairs, in pair order.
-        for h in 0..nh {
-            if let Some(&e) = hits[..nh].get(h + AHEAD2) {
+        // Sweep 2: the touching pairs, in pair order, two at a time (`evaluate2`: exactly the
+        // bits of one at a time); their contributions are added in pair order.
+        let dt = self.dt;
+        let mut h = 0;
+        while h + 1 < nh {
+            for &e in hits[..nh].get(h + AHEAD2..h + AHEAD2 + 2).unwrap_or(&[]) {
                 // Partner kinematics and the pair's history of a contact a few ahead.
                 let j = (e >> 32) as usize;
                 prefetch(&self.kin[pb[j] as usize]);
-                prefetch(&hist[j]);
-                prefetch(&out[j]);
+                prefetch(&rec[j]);
             }
+            let (e0, e1) = (hits[h], hits[h + 1]);
+            let (j0, i0) = ((e0 >> 32) as usize, (e0 & 0xffff_ffff) as usize);
+            let (j1, i1) = ((e1 >> 32) as usize, (e1 & 0xffff_ffff) as usize);
+            let (b0, b1) = (pb[j0] as usize, pb[j1] as usize);
+            let (inp0, c0) = self.input(i0, b0, psh[j0]);
+            let (inp1, c1) = self.input(i1, b1, psh[j1]);
+            // j0 < j1 (pair order): two disjoint histories.
+            let (rl, rr) = rec.split_at_mut(j1);
+            let (r0, r1) = (&mut rl[j0], &mut rr[0]);
+            let [o0, o1] = K::evaluate2([c0, c1], [&inp0, &inp1], [&mut r0.hist, &mut r1.hist], dt);
+            let v0 = store(&inp0, &o0, &mut state[j0], r0);
+            let v1 = store(&inp1, &o1, &mut state[j1], r1);
+            accumulate(acc, lo, i0, b0, v0, &mut bufs.cross);
+            accumulate(acc, lo, i1, b1, v1, &mut bufs.cross);
+            h += 2;
+        }
+        if h < nh {
             let e = hits[h];
             let (j, i) = ((e >> 32) as usize, (e & 0xffff_ffff) as usize);
             let b = pb[j] as usize;
-            // The same arithmetic as in sweep 1 (bit for bit the same d and r2).
-            let xa = &self.geo[i].0;
-            let xb = &self.geo[b].0;
-            let sh = &self.shifts[psh[j] as usize];
-            let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let o = self.contact(i, b, d, r2, &mut state[j], &mut hist[j], &mut out[j], &mut fnorm[j]);
-            let fa = &mut acc[i - lo].0;
-            for c in 0..3 {
-                fa[c] += o[c];
-                fa[c + 3] += o[c + 3];
-            }
-            if let Some(fb) = acc.get_mut(b.wrapping_sub(lo)) {
-                // `b` is in this chunk (b ≠ i: no sphere pairs with itself).
-                let fb = &mut fb.0;
-                for c in 0..3 {
-                    fb[c] -= o[c];
-                    fb[c + 3] += o[c + 3];
-                }
-            } else {
-                bufs.cross.push(CrossEntry { b: b as u32, v: o });
-            }
+            let (inp, c) = self.input(i, b, psh[j]);
+            let o = c.evaluate(&inp, &mut rec[j].hist, dt);
+            let v = store(&inp, &o, &mut state[j], &mut rec[j]);
+            accumulate(acc, lo, i, b, v, &mut bufs.cross);
         }
     }
 
-    /// Evaluates a pair known to overlap (`r2` < (Ra+Rb)²), stores its outputs and returns
-    /// them (force on `a`, n × Ft).
-    #[allow(clippy::too_many_arguments)]
+    /// The kernel input of a touching pair (a, b) with periodic image `shift` of `b`, and
+    /// its coefficients. The separation is formed with exactly the arithmetic of the distance
+    /// sweep.
     #[inline(always)]
-    fn contact(
-        &self,
-        a: usize,
-        b: usize,
-        d: Vec3,
-        r2: f64,
-        state: &mut u8,
-        hist: &mut Vec3,
-        out: &mut [f64; 6],
-        fnorm: &mut f64,
-    ) -> [f64; 6] {
+    fn input(&self, a: usize, b: usize, shift: u8) -> (PairInput, &K) {
         let (xa, xb) = (&self.geo[a].0, &self.geo[b].0);
+        let sh = &self.shifts[shift as usize];
+        let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         let (ra, rb) = (xa[3], xb[3]);
         let rsum = ra + rb;
         let r = r2.sqrt();
@@ -1709,12 +1699,39 @@ impl<K: ContactKernel> PassCtx<'_, K> {
         } else {
             &self.table[ka[7] as usize * self.ns + kb[7] as usize]
         };
-        let o = c.evaluate(&inp, hist, self.dt);
-        let cr = cross(n, o.tangential);
-        *out = [o.force[0], o.force[1], o.force[2], cr[0], cr[1], cr[2]];
-        *fnorm = o.normal_force;
-        *state = IN_CONTACT | if o.sliding { SLIDING } else { 0 };
-        *out
+        (inp, c)
+    }
+}
+
+/// Stores a pair's outputs (force on `a`, normal force, state) and returns its contribution
+/// to the sums: force on `a` and n × Ft.
+#[inline(always)]
+fn store(inp: &PairInput, o: &PairOutput, state: &mut u8, rec: &mut PairRec) -> [f64; 6] {
+    let cr = cross(inp.normal, o.tangential);
+    rec.force = o.force;
+    rec.normal_force = o.normal_force;
+    *state = IN_CONTACT | if o.sliding { SLIDING } else { 0 };
+    [o.force[0], o.force[1], o.force[2], cr[0], cr[1], cr[2]]
+}
+
+/// Adds a pair's contribution `o` (force on `a`, n × Ft) to the accumulators of `a` and `b`
+/// (chunk spheres from `lo`), or to the outbox when `b` is in another chunk.
+#[inline(always)]
+fn accumulate(acc: &mut [Line], lo: usize, a: usize, b: usize, o: [f64; 6], outbox: &mut Vec<CrossEntry>) {
+    let fa = &mut acc[a - lo].0;
+    for c in 0..3 {
+        fa[c] += o[c];
+        fa[c + 3] += o[c + 3];
+    }
+    if let Some(fb) = acc.get_mut(b.wrapping_sub(lo)) {
+        // `b` is in this chunk (b ≠ a: no sphere pairs with itself).
+        let fb = &mut fb.0;
+        for c in 0..3 {
+            fb[c] -= o[c];
+            fb[c + 3] += o[c + 3];
+        }
+    } else {
+        outbox.push(CrossEntry { b: b as u32, v: o });
     }
 }
 

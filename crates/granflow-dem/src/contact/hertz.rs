@@ -131,6 +131,51 @@ impl ContactKernel for HertzCoeffs {
         PairOutput { force: sub(ft, scale(n, fn_tot)), tangential: ft, normal_force: fn_tot, sliding }
     }
 
+    /// Two contacts in lanes ([`crate::lanes`]): the operations of [`HertzCoeffs::evaluate`]
+    /// in the same order, each branch replaced by a lane select, so each lane gives exactly
+    /// the scalar bits; the two dependency chains (three or four square roots and two
+    /// divisions deep) run side by side with no branch to mispredict.
+    #[inline(always)]
+    fn evaluate2(c: [&Self; 2], inp: [&PairInput; 2], hist: [&mut Vec3; 2], dt: f64) -> [PairOutput; 2] {
+        use crate::lanes::{F2, axpy2, dot2, scale2, select2, unv2, v2};
+        let lane = |f: fn(&HertzCoeffs) -> f64| F2::new(f(c[0]), f(c[1]));
+        let zero = F2::splat(0.0);
+        let n = v2(&inp[0].normal, &inp[1].normal);
+        let delta = F2::new(inp[0].overlap, inp[1].overlap);
+        let s = (F2::new(inp[0].effective_radius, inp[1].effective_radius) * delta).sqrt();
+        let fn_el = F2::splat(4.0 / 3.0) * lane(|c| c.e_star) * s * delta;
+        let vr = v2(&inp[0].relative_velocity, &inp[1].relative_velocity);
+        let vn = dot2(vr, n);
+        let vt = axpy2(vr, -vn, n);
+        let cn = lane(|c| c.cn);
+        let ms = F2::new(inp[0].effective_mass, inp[1].effective_mass);
+        let sqrt_ms = F2::select(cn.eq(zero), zero, (ms * s).sqrt());
+        let fn_tot = (fn_el + cn * sqrt_ms * vn).max0();
+        // Rotation of the history into the tangent plane (both outcomes of each test, selected).
+        let fs0 = v2(hist[0], hist[1]);
+        let old2 = dot2(fs0, fs0);
+        let rot = axpy2(fs0, -dot2(fs0, n), n);
+        let new2 = dot2(rot, rot);
+        let rescaled = scale2(rot, (old2 / new2).sqrt());
+        let fs = select2(old2.gt(zero), select2(new2.gt(zero), rescaled, rot), fs0);
+        let ks = F2::splat(8.0) * lane(|c| c.g_star) * s;
+        let fs = axpy2(fs, -ks * F2::splat(dt), vt);
+        let limit = lane(|c| c.friction) * fn_el;
+        let fs2 = dot2(fs, fs);
+        let sliding = fs2.gt(limit * limit);
+        let fs = select2(sliding, scale2(fs, limit / fs2.sqrt()), fs);
+        let cs = lane(|c| c.cs);
+        let ft = select2(sliding.or(cs.eq(zero)), fs, axpy2(fs, -cs * sqrt_ms, vt));
+        let force = [ft[0] - n[0] * fn_tot, ft[1] - n[1] * fn_tot, ft[2] - n[2] * fn_tot];
+        let [h0, h1] = hist;
+        [*h0, *h1] = unv2(fs);
+        let (f, t, fnt, sl) = (unv2(force), unv2(ft), fn_tot.get(), sliding.get());
+        [
+            PairOutput { force: f[0], tangential: t[0], normal_force: fnt[0], sliding: sl[0] },
+            PairOutput { force: f[1], tangential: t[1], normal_force: fnt[1], sliding: sl[1] },
+        ]
+    }
+
     fn normal_stiffness(&self, effective_radius: f64, overlap: f64) -> f64 {
         2.0 * self.e_star * (effective_radius * overlap).sqrt()
     }

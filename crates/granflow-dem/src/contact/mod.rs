@@ -56,6 +56,19 @@ pub trait ContactKernel: Sync + Send + Copy {
     /// Evaluates the contact. `history` is the law's per-contact history (shear force for
     /// Hertz-Mindlin, shear displacement for LAMMPS Hooke), expressed in `a`'s frame.
     fn evaluate(&self, input: &PairInput, history: &mut Vec3, dt: f64) -> PairOutput;
+    /// Evaluates two independent contacts, `coeffs[k]` being the coefficients of contact k.
+    /// The results must be, bit for bit, those of two [`ContactKernel::evaluate`] calls; the
+    /// default makes exactly those calls, a kernel may instead run both contacts in lanes.
+    #[inline(always)]
+    fn evaluate2(
+        coeffs: [&Self; 2],
+        input: [&PairInput; 2],
+        history: [&mut Vec3; 2],
+        dt: f64,
+    ) -> [PairOutput; 2] {
+        let [h0, h1] = history;
+        [coeffs[0].evaluate(input[0], h0, dt), coeffs[1].evaluate(input[1], h1, dt)]
+    }
     /// Stiffness-like scale used for stable-time-step estimates: the normal stiffness (N/m)
     /// at overlap `overlap` and effective radius `effective_radius`.
     fn normal_stiffness(&self, effective_radius: f64, overlap: f64) -> f64;
