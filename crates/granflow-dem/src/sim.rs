@@ -11,6 +11,9 @@
 //!    their own accumulators (no shared writes); contributions to spheres of other chunks go to
 //!    the chunk's outbox and are added afterwards in chunk order. Wall contacts follow in fixed
 //!    order. The chunks do not depend on the number of threads, so neither do the results.
+//!    Within a chunk a branch-free distance sweep lists the touching pairs, then a contact
+//!    sweep evaluates them two at a time (`ContactKernel::evaluate2`, lane by lane the bits of
+//!    the scalar kernel) and adds their contributions in pair order.
 //! 4. Record the load on every group and wall.
 //! 5. Second half kick of free spheres (fused with the gather of step 3).
 
