@@ -11,6 +11,9 @@
 //!    their own accumulators (no shared writes); contributions to spheres of other chunks go to
 //!    the chunk's outbox and are added afterwards in chunk order. Wall contacts follow in fixed
 //!    order. The chunks do not depend on the number of threads, so neither do the results.
+//!    Within a chunk a branch-free distance sweep lists the touching pairs, then a contact
+//!    sweep evaluates them two at a time (`ContactKernel::evaluate2`, lane by lane the bits of
+//!    the scalar kernel) and adds their contributions in pair order.
 //! 4. Record the load on every group and wall.
 //! 5. Second half kick of free spheres (fused with the gather of step 3).
 
@@ -19,7 +22,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::{ContactKernel, ContactModel, LawTable, PairInput, WallContactSpec};
+use crate::contact::{ContactKernel, ContactModel, LawTable, PairInput, PairOutput, WallContactSpec};
 use crate::domain::Domain;
 use crate::error::{DemError, check_range};
 use crate::group::{Group, GroupId, Load, Motion};
@@ -54,7 +57,9 @@ pub(crate) struct Slot {
     pub hist: Vec3,
     /// Force on `a`, N.
     pub force: Vec3,
-    /// n × Ft, N (torque on a sphere = its radius × this).
+    /// n × Ft, N (torque on a sphere = its radius × this). Kept for wall contacts only: the
+    /// pair list does not store it (the force pass adds it to the spheres' sums directly and
+    /// nothing reads it later), so pair slots carry zero.
     pub cross: Vec3,
     /// Total normal force, N.
     pub normal_force: f64,
@@ -62,18 +67,30 @@ pub(crate) struct Slot {
     pub state: u8,
 }
 
+/// What the force pass keeps of a pair in contact: its history and its outputs, in one
+/// 64-byte cache line, so that a contact touches one line of the pair data (the pass is bound
+/// by memory traffic; separate columns cost three or four lines per contact).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+struct PairRec {
+    /// Contact history (law specific), in `a`'s frame.
+    hist: Vec3,
+    /// Force on `a`, N.
+    force: Vec3,
+    /// Total normal force, N.
+    normal_force: f64,
+}
+
 /// The Verlet pair list with its per-pair outputs, as parallel columns so that the force pass
 /// touches only what it needs: pairs out of contact read the geometry and their state byte
-/// only; the gather reads `out` (force on `a` and n × Ft) of pairs in contact.
+/// only; pairs in contact also their record.
 #[derive(Clone, Debug, Default)]
 struct PairList {
     a: Vec<u32>,
     b: Vec<u32>,
     shift: Vec<u8>,
     state: Vec<u8>,
-    hist: Vec<Vec3>,
-    out: Vec<[f64; 6]>,
-    normal_force: Vec<f64>,
+    rec: Vec<PairRec>,
     /// First pair of each particle as `a` (pairs are sorted by `a`); n + 1 entries.
     a_start: Vec<u32>,
 }
@@ -84,28 +101,36 @@ impl PairList {
     }
 
     fn slot(&self, k: usize) -> Slot {
-        let o = self.out[k];
+        let r = &self.rec[k];
         Slot {
-            hist: self.hist[k],
-            force: [o[0], o[1], o[2]],
-            cross: [o[3], o[4], o[5]],
-            normal_force: self.normal_force[k],
+            hist: r.hist,
+            force: r.force,
+            cross: [0.0; 3],
+            normal_force: r.normal_force,
             state: self.state[k],
         }
     }
 
     fn set_slot(&mut self, k: usize, s: &Slot) {
-        self.hist[k] = s.hist;
-        self.out[k] = [s.force[0], s.force[1], s.force[2], s.cross[0], s.cross[1], s.cross[2]];
-        self.normal_force[k] = s.normal_force;
+        self.rec[k] = PairRec { hist: s.hist, force: s.force, normal_force: s.normal_force };
         self.state[k] = s.state;
     }
 
+    /// Zeroes the outputs of `n` pairs, reusing the columns' memory.
     fn reset_outputs(&mut self, n: usize) {
-        self.state = vec![0; n];
-        self.hist = vec![[0.0; 3]; n];
-        self.out = vec![[0.0; 6]; n];
-        self.normal_force = vec![0.0; n];
+        fn zero<T: Copy + Default>(v: &mut Vec<T>, n: usize) {
+            v.clear();
+            v.resize(n, T::default());
+        }
+        zero(&mut self.state, n);
+        zero(&mut self.rec, n);
+    }
+
+    /// Index of the pair stored as (a, b), if any.
+    #[inline]
+    fn find(&self, a: u32, b: u32) -> Option<usize> {
+        let (k0, k1) = (self.a_start[a as usize] as usize, self.a_start[a as usize + 1] as usize);
+        self.b[k0..k1].iter().position(|&x| x == b).map(|j| k0 + j)
     }
 }
 
@@ -244,6 +269,9 @@ pub struct Simulation {
     ref_positions: Vec<Vec3>,
     wall_ref_points: Vec<Vec3>,
     pairs: PairList,
+    /// The previous pair list (read for the history transfer at a rebuild; its buffers are
+    /// reused for the next list).
+    spare: PairList,
     wall_pairs: WallList,
     list_valid: bool,
     forces_valid: bool,
@@ -254,8 +282,9 @@ pub struct Simulation {
     kin: Vec<Line>,
     /// Reused accumulator of the one-thread force scatter (force, n × Ft).
     scratch: Vec<Line>,
-    /// Per force-pass chunk, its contributions to spheres of other chunks (reused buffers).
-    outbox: Vec<Vec<CrossEntry>>,
+    /// Per force-pass chunk, its contributions to spheres of other chunks and its list of
+    /// touching pairs (reused buffers).
+    outbox: Vec<ChunkBufs>,
     /// Random stream owned by the simulation (for controllers and insertions during a run);
     /// saved in checkpoints.
     pub rng: Xoshiro256PlusPlus,
@@ -310,6 +339,7 @@ impl Simulation {
             ref_positions: Vec::new(),
             wall_ref_points: Vec::new(),
             pairs: PairList::default(),
+            spare: PairList::default(),
             wall_pairs: WallList::default(),
             list_valid: false,
             forces_valid: false,
@@ -716,21 +746,17 @@ impl Simulation {
         }
     }
 
-    /// Refreshes the hot copies of every sphere.
+    /// Refreshes the hot copies of every sphere (in place: no allocation).
     fn pack_all(&mut self) {
         let p = &self.particles;
-        self.geo = (0..p.len())
-            .map(|k| {
-                let x = p.position[k];
-                Geo([x[0], x[1], x[2], p.radius[k]])
-            })
-            .collect();
-        self.kin = (0..p.len())
-            .map(|k| {
-                let (v, w) = (p.velocity[k], p.spin[k]);
-                Line([v[0], v[1], v[2], w[0], w[1], w[2], self.eff_inv_mass[k], p.species[k] as f64])
-            })
-            .collect();
+        let n = p.len();
+        self.geo.resize(n, Geo::default());
+        self.kin.resize(n, Line::default());
+        for (k, (g, l)) in self.geo.iter_mut().zip(self.kin.iter_mut()).enumerate() {
+            let (x, v, w) = (p.position[k], p.velocity[k], p.spin[k]);
+            *g = Geo([x[0], x[1], x[2], p.radius[k]]);
+            *l = Line([v[0], v[1], v[2], w[0], w[1], w[2], self.eff_inv_mass[k], p.species[k] as f64]);
+        }
     }
 
     /// The displacements since the last build of all spheres, given those of the free ones
@@ -783,20 +809,33 @@ impl Simulation {
     fn rebuild(&mut self, allow_sort: bool) {
         let domain = self.cfg.domain;
         self.particles.position.par_iter_mut().for_each(|x| *x = domain.wrap(*x));
-        // Contact history of the old list, taken before any re-sort changes the indices.
-        let mut old = self.take_history();
+        // Contact history of the old lists, taken before any re-sort changes the indices.
+        let mut live = self.live_pairs();
+        let walls_old = self.take_wall_history();
         if allow_sort && self.cfg.sort_interval > 0 {
             self.rebuilds_since_sort += 1;
             // Sort at the very first build too: input files often list spheres in no spatial order.
             if self.rebuilds_since_sort >= self.cfg.sort_interval || self.rebuilds == 0 {
                 self.rebuilds_since_sort = 0;
                 let order = self.spatial_sort();
-                old.0.renumber(&order);
+                let mut inv = vec![0u32; order.len()];
+                for (k, &o) in order.iter().enumerate() {
+                    inv[o as usize] = k as u32;
+                }
+                for e in &mut live {
+                    e.0 = inv[e.0 as usize];
+                    e.1 = inv[e.1 as usize];
+                }
             }
         }
-        let positions = self.particles.position.clone();
+        // The old list becomes the spare (read below for the history); the new one is built
+        // in the spare's buffers, so that a rebuild allocates (and page-faults) nothing.
+        std::mem::swap(&mut self.pairs, &mut self.spare);
+        let mut positions = std::mem::take(&mut self.ref_positions);
+        positions.clone_from(&self.particles.position);
         self.build_lists(&positions);
-        self.apply_history(&old.0, &old.1);
+        self.transfer_pair_history(&live);
+        self.apply_wall_history(&walls_old);
         self.ref_positions = positions;
         self.wall_ref_points = self.walls.iter().map(|w| w.point).collect();
         self.list_valid = true;
@@ -817,16 +856,19 @@ impl Simulation {
         order
     }
 
-    /// The live contacts of the current lists: pairs per particle index, walls keyed by
-    /// (sphere id, wall index), sorted.
-    fn take_history(&self) -> (OldContacts, KeyedSlots) {
-        let ids = &self.particles.id;
+    /// The live pairs of the current list (in contact, or with a non-zero history) as
+    /// (a, b, pair index), in pair order.
+    fn live_pairs(&self) -> Vec<(u32, u32, u32)> {
         let pl = &self.pairs;
-        let live: Vec<(u32, u32, Slot)> = (0..pl.len())
-            .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.hist[k] != [0.0; 3])
-            .map(|k| (pl.a[k], pl.b[k], pl.slot(k)))
-            .collect();
-        let ph = OldContacts::new(self.particles.len(), live);
+        (0..pl.len())
+            .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.rec[k].hist != [0.0; 3])
+            .map(|k| (pl.a[k], pl.b[k], k as u32))
+            .collect()
+    }
+
+    /// The live wall contacts keyed by (sphere id, wall index), sorted.
+    fn take_wall_history(&self) -> KeyedSlots {
+        let ids = &self.particles.id;
         let mut wh: Vec<(u64, Slot)> = self
             .wall_pairs
             .p
@@ -837,20 +879,27 @@ impl Simulation {
             .map(|((&p, &w), s)| (pair_key(ids[p as usize], w as u32), *s))
             .collect();
         wh.sort_unstable_by_key(|e| e.0);
-        (ph, wh)
+        wh
     }
 
-    fn apply_history(&mut self, ph: &OldContacts, wh: &[(u64, Slot)]) {
-        let ids = &self.particles.id;
-        if !ph.is_empty() {
-            let pl = &mut self.pairs;
-            for k in 0..pl.a.len() {
-                let (a, b) = (pl.a[k], pl.b[k]);
-                if let Some(s) = ph.find(a, b) {
-                    pl.set_slot(k, &s);
-                }
+    /// Carries the slots of the old list's live pairs (`self.spare`; `live` holds their
+    /// current indices and old pair index) to the same unordered pairs of the new list,
+    /// flipped when the new list stores the pair the other way round. Only the live pairs are
+    /// looked up (a fifth of the list), each among the few pairs of one sphere.
+    fn transfer_pair_history(&mut self, live: &[(u32, u32, u32)]) {
+        let (new, old) = (&mut self.pairs, &self.spare);
+        for &(a, b, k) in live {
+            let s = old.slot(k as usize);
+            if let Some(j) = new.find(a, b) {
+                new.set_slot(j, &s);
+            } else if let Some(j) = new.find(b, a) {
+                new.set_slot(j, &s.flipped());
             }
         }
+    }
+
+    fn apply_wall_history(&mut self, wh: &[(u64, Slot)]) {
+        let ids = &self.particles.id;
         for k in 0..self.wall_pairs.p.len() {
             let key = pair_key(ids[self.wall_pairs.p[k] as usize], self.wall_pairs.w[k] as u32);
             if let Ok(pos) = wh.binary_search_by_key(&key, |e| e.0) {
@@ -861,13 +910,26 @@ impl Simulation {
 
     fn build_lists(&mut self, positions: &[Vec3]) {
         let p = &self.particles;
-        let found = neighbor::find_pairs(&self.cfg.domain, positions, &p.radius, &self.free, self.cfg.skin);
         let pl = &mut self.pairs;
-        pl.reset_outputs(found.a.len());
+        // The search fills the list's own columns (their capacity is reused).
+        let mut found = neighbor::PairColumns {
+            a: std::mem::take(&mut pl.a),
+            b: std::mem::take(&mut pl.b),
+            shift: std::mem::take(&mut pl.shift),
+        };
+        neighbor::find_pairs_into(
+            &self.cfg.domain,
+            positions,
+            &p.radius,
+            &self.free,
+            self.cfg.skin,
+            &mut found,
+        );
         pl.a = found.a;
         pl.b = found.b;
         pl.shift = found.shift;
-        pl.a_start = neighbor::pair_starts(p.len(), &pl.a);
+        pl.reset_outputs(pl.a.len());
+        neighbor::pair_starts_into(p.len(), &pl.a, &mut pl.a_start);
         // Wall candidates: centre within R + skin of the plane (particle order, then wall order).
         let wl = &mut self.wall_pairs;
         wl.p.clear();
@@ -937,20 +999,15 @@ impl Simulation {
         // write each other's data.
         let acc = &mut self.scratch;
         acc.resize(n, Line::default());
-        self.outbox.resize_with(nchunks, Vec::new);
-        let cols = PairCols {
-            state: &mut pl.state,
-            hist: &mut pl.hist,
-            out: &mut pl.out,
-            fnorm: &mut pl.normal_force,
-        };
+        self.outbox.resize_with(nchunks, ChunkBufs::default);
+        let cols = PairCols { state: &mut pl.state, rec: &mut pl.rec };
         ctx.chunks(0, nchunks, cols, acc, &mut self.outbox);
         // Phase 2: the outboxes in chunk order, i.e. every cross-chunk contribution in pair
         // order (few: the pairs across chunk borders that touch). The chunks are fixed (never
         // derived from the thread count), so every sum is formed in the same order for any
         // number of threads: results are bit-identical.
         for ob in &self.outbox {
-            for e in ob {
+            for e in &ob.cross {
                 let a = &mut acc[e.b as usize].0;
                 for c in 0..3 {
                     a[c] -= e.v[c];
@@ -1453,8 +1510,11 @@ fn prefetch<T>(x: &T) {
 /// define the order of every force sum (see `force_pass_with`).
 const CHUNK: usize = 2048;
 
-/// How many pairs ahead the force pass prefetches partner data.
+/// How many pairs ahead the distance sweep of the force pass prefetches partner positions.
 const AHEAD: usize = 12;
+
+/// How many contacts ahead the contact sweep prefetches partner kinematics and history.
+const AHEAD2: usize = 8;
 
 /// What the pair kernel reads in the force pass.
 struct PassCtx<'a, K> {
@@ -1472,22 +1532,24 @@ struct PassCtx<'a, K> {
 /// The per-pair output columns of a contiguous range of pairs.
 struct PairCols<'a> {
     state: &'a mut [u8],
-    hist: &'a mut [Vec3],
-    out: &'a mut [[f64; 6]],
-    fnorm: &'a mut [f64],
+    rec: &'a mut [PairRec],
 }
 
 impl<'a> PairCols<'a> {
     fn split_at(self, mid: usize) -> (PairCols<'a>, PairCols<'a>) {
         let (s0, s1) = self.state.split_at_mut(mid);
-        let (h0, h1) = self.hist.split_at_mut(mid);
-        let (o0, o1) = self.out.split_at_mut(mid);
-        let (f0, f1) = self.fnorm.split_at_mut(mid);
-        (
-            PairCols { state: s0, hist: h0, out: o0, fnorm: f0 },
-            PairCols { state: s1, hist: h1, out: o1, fnorm: f1 },
-        )
+        let (r0, r1) = self.rec.split_at_mut(mid);
+        (PairCols { state: s0, rec: r0 }, PairCols { state: s1, rec: r1 })
     }
+}
+
+/// Reused buffers of one force-pass chunk.
+#[derive(Clone, Debug, Default)]
+struct ChunkBufs {
+    /// Its contributions to spheres of other chunks, in pair order.
+    cross: Vec<CrossEntry>,
+    /// The touching pairs found by the distance sweep: (pair index in the chunk) << 32 | a.
+    hits: Vec<u64>,
 }
 
 /// A contribution of a pair to a sphere `b` of another chunk: −(force on a), n × Ft.
@@ -1501,14 +1563,7 @@ impl<K: ContactKernel> PassCtx<'_, K> {
     /// Runs chunks `c0 .. c1` (`cols` and `acc` cover exactly their pairs and particles),
     /// splitting the range in halves for rayon; the arithmetic of each chunk is the same
     /// however the halves are scheduled.
-    fn chunks(
-        &self,
-        c0: usize,
-        c1: usize,
-        cols: PairCols<'_>,
-        acc: &mut [Line],
-        outbox: &mut [Vec<CrossEntry>],
-    ) {
+    fn chunks(&self, c0: usize, c1: usize, cols: PairCols<'_>, acc: &mut [Line], outbox: &mut [ChunkBufs]) {
         match c1 - c0 {
             0 => {}
             1 => self.chunk(c0, cols, acc, &mut outbox[0]),
@@ -1528,86 +1583,106 @@ impl<K: ContactKernel> PassCtx<'_, K> {
     /// One chunk: particles `c·CHUNK ..` (`acc.len()` of them) and their pairs as `a`, in pair
     /// order. Each particle's accumulator receives, in pair order, the contributions of the
     /// chunk's pairs to it (as `a` or as `b`).
-    fn chunk(&self, c: usize, cols: PairCols<'_>, acc: &mut [Line], outbox: &mut Vec<CrossEntry>) {
+    ///
+    /// Two sweeps: the first checks the distance of every pair and appends the touching ones
+    /// to `bufs.hits` without a branch on the outcome (about one pair in five touches, in no
+    /// pattern a branch predictor could learn); the second evaluates the touching pairs in
+    /// the same (pair) order, so every sum is formed exactly as in a single sweep, while the
+    /// long dependency chains of consecutive contacts (square roots, divisions) overlap
+    /// instead of being cut by mispredicted branches.
+    fn chunk(&self, c: usize, cols: PairCols<'_>, acc: &mut [Line], bufs: &mut ChunkBufs) {
         let lo = c * CHUNK;
+        let hi = lo + acc.len();
         let p0 = self.a_start[lo] as usize;
-        outbox.clear();
+        let np = self.a_start[hi] as usize - p0;
+        bufs.cross.clear();
+        let hits = &mut bufs.hits;
+        if hits.len() < np {
+            hits.resize(np, 0);
+        }
         for l in acc.iter_mut() {
             *l = Line::default();
         }
-        for i in lo..lo + acc.len() {
-            let (k0, k1) = (self.a_start[i] as usize, self.a_start[i + 1] as usize);
+        let PairCols { state, rec } = cols;
+        assert!(state.len() == np && rec.len() == np);
+        let pb = &self.pb[p0..p0 + np];
+        let psh = &self.psh[p0..p0 + np];
+        // Sweep 1: distances. `hits` receives (pair index in the chunk) << 32 | a.
+        let mut nh = 0;
+        for i in lo..hi {
+            let (k0, k1) = (self.a_start[i] as usize - p0, self.a_start[i + 1] as usize - p0);
             let xa = self.geo[i].0;
-            let pb = &self.pb[k0..k1];
-            let psh = &self.psh[k0..k1];
-            let m = pb.len();
-            let state = &mut cols.state[k0 - p0..k1 - p0];
-            let hist = &mut cols.hist[k0 - p0..k1 - p0];
-            let out = &mut cols.out[k0 - p0..k1 - p0];
-            let fnorm = &mut cols.fnorm[k0 - p0..k1 - p0];
-            assert!(psh.len() == m && state.len() == m && hist.len() == m && out.len() == m);
-            assert!(fnorm.len() == m);
-            // The particle's own sum continues its accumulator (contributions of earlier
-            // pairs of the chunk in which it is `b`), so the order stays pair order.
-            let mut s = acc[i - lo].0;
-            for j in 0..m {
-                if let Some(&bn) = self.pb.get(k0 + j + AHEAD) {
+            for j in k0..k1 {
+                if let Some(&bn) = pb.get(j + AHEAD) {
                     // The partner of a pair a few iterations ahead: its data arrive while this
-                    // pair is computed (the pass is bound by the latency of these loads).
-                    let bn = bn as usize;
-                    prefetch(&self.geo[bn]);
-                    prefetch(&self.kin[bn]);
+                    // pair is checked (the sweep is bound by the latency of these loads).
+                    prefetch(&self.geo[bn as usize]);
                 }
-                let b = pb[j] as usize;
-                let xb = &self.geo[b].0;
+                let xb = &self.geo[pb[j] as usize].0;
                 let sh = &self.shifts[psh[j] as usize];
                 let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
                 let rsum = xa[3] + xb[3];
                 let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                if r2 < rsum * rsum {
-                    let o =
-                        self.contact(i, b, d, r2, &mut state[j], &mut hist[j], &mut out[j], &mut fnorm[j]);
-                    for c in 0..3 {
-                        s[c] += o[c];
-                        s[c + 3] += o[c + 3];
-                    }
-                    if let Some(fb) = acc.get_mut(b.wrapping_sub(lo)) {
-                        // `b` is in this chunk (b ≠ i: no sphere pairs with itself).
-                        let fb = &mut fb.0;
-                        for c in 0..3 {
-                            fb[c] -= o[c];
-                            fb[c + 3] += o[c + 3];
-                        }
-                    } else {
-                        outbox.push(CrossEntry { b: b as u32, v: o });
-                    }
-                } else if state[j] != 0 {
+                let touching = r2 < rsum * rsum;
+                // Written always, kept only when touching (the next write lands on it
+                // otherwise): no branch on `touching`.
+                hits[nh] = (j as u64) << 32 | i as u64;
+                nh += touching as usize;
+                // A contact that just opened: clear its slot (rare, so well predicted; `&`
+                // instead of `&&` keeps `touching` out of the branch).
+                if !touching & (state[j] != 0) {
                     state[j] = 0;
-                    hist[j] = [0.0; 3];
-                    out[j] = [0.0; 6];
-                    fnorm[j] = 0.0;
+                    rec[j] = PairRec::default();
                 }
             }
-            acc[i - lo].0 = s;
+        }
+        // Sweep 2: the touching pairs, in pair order, two at a time (`evaluate2`: exactly the
+        // bits of one at a time); their contributions are added in pair order.
+        let dt = self.dt;
+        let mut h = 0;
+        while h + 1 < nh {
+            for &e in hits[..nh].get(h + AHEAD2..h + AHEAD2 + 2).unwrap_or(&[]) {
+                // Partner kinematics and the pair's history of a contact a few ahead.
+                let j = (e >> 32) as usize;
+                prefetch(&self.kin[pb[j] as usize]);
+                prefetch(&rec[j]);
+            }
+            let (e0, e1) = (hits[h], hits[h + 1]);
+            let (j0, i0) = ((e0 >> 32) as usize, (e0 & 0xffff_ffff) as usize);
+            let (j1, i1) = ((e1 >> 32) as usize, (e1 & 0xffff_ffff) as usize);
+            let (b0, b1) = (pb[j0] as usize, pb[j1] as usize);
+            let (inp0, c0) = self.input(i0, b0, psh[j0]);
+            let (inp1, c1) = self.input(i1, b1, psh[j1]);
+            // j0 < j1 (pair order): two disjoint histories.
+            let (rl, rr) = rec.split_at_mut(j1);
+            let (r0, r1) = (&mut rl[j0], &mut rr[0]);
+            let [o0, o1] = K::evaluate2([c0, c1], [&inp0, &inp1], [&mut r0.hist, &mut r1.hist], dt);
+            let v0 = store(&inp0, &o0, &mut state[j0], r0);
+            let v1 = store(&inp1, &o1, &mut state[j1], r1);
+            accumulate(acc, lo, i0, b0, v0, &mut bufs.cross);
+            accumulate(acc, lo, i1, b1, v1, &mut bufs.cross);
+            h += 2;
+        }
+        if h < nh {
+            let e = hits[h];
+            let (j, i) = ((e >> 32) as usize, (e & 0xffff_ffff) as usize);
+            let b = pb[j] as usize;
+            let (inp, c) = self.input(i, b, psh[j]);
+            let o = c.evaluate(&inp, &mut rec[j].hist, dt);
+            let v = store(&inp, &o, &mut state[j], &mut rec[j]);
+            accumulate(acc, lo, i, b, v, &mut bufs.cross);
         }
     }
 
-    /// Evaluates a pair known to overlap (`r2` < (Ra+Rb)²), stores its outputs and returns
-    /// them (force on `a`, n × Ft).
-    #[allow(clippy::too_many_arguments)]
+    /// The kernel input of a touching pair (a, b) with periodic image `shift` of `b`, and
+    /// its coefficients. The separation is formed with exactly the arithmetic of the distance
+    /// sweep.
     #[inline(always)]
-    fn contact(
-        &self,
-        a: usize,
-        b: usize,
-        d: Vec3,
-        r2: f64,
-        state: &mut u8,
-        hist: &mut Vec3,
-        out: &mut [f64; 6],
-        fnorm: &mut f64,
-    ) -> [f64; 6] {
+    fn input(&self, a: usize, b: usize, shift: u8) -> (PairInput, &K) {
         let (xa, xb) = (&self.geo[a].0, &self.geo[b].0);
+        let sh = &self.shifts[shift as usize];
+        let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         let (ra, rb) = (xa[3], xb[3]);
         let rsum = ra + rb;
         let r = r2.sqrt();
@@ -1627,68 +1702,39 @@ impl<K: ContactKernel> PassCtx<'_, K> {
         } else {
             &self.table[ka[7] as usize * self.ns + kb[7] as usize]
         };
-        let o = c.evaluate(&inp, hist, self.dt);
-        let cr = cross(n, o.tangential);
-        *out = [o.force[0], o.force[1], o.force[2], cr[0], cr[1], cr[2]];
-        *fnorm = o.normal_force;
-        *state = IN_CONTACT | if o.sliding { SLIDING } else { 0 };
-        *out
+        (inp, c)
     }
 }
 
-/// Live contacts of an old pair list, indexed by the lower particle index of each pair (a
-/// CSR), for the history transfer at a rebuild: each new pair looks among the few old
-/// contacts of its lower-index sphere — local, no hashing, no global sort.
-struct OldContacts {
-    start: Vec<u32>,
-    /// (higher index, slot seen from the lower index).
-    entries: Vec<(u32, Slot)>,
+/// Stores a pair's outputs (force on `a`, normal force, state) and returns its contribution
+/// to the sums: force on `a` and n × Ft.
+#[inline(always)]
+fn store(inp: &PairInput, o: &PairOutput, state: &mut u8, rec: &mut PairRec) -> [f64; 6] {
+    let cr = cross(inp.normal, o.tangential);
+    rec.force = o.force;
+    rec.normal_force = o.normal_force;
+    *state = IN_CONTACT | if o.sliding { SLIDING } else { 0 };
+    [o.force[0], o.force[1], o.force[2], cr[0], cr[1], cr[2]]
 }
 
-impl OldContacts {
-    fn new(n: usize, live: Vec<(u32, u32, Slot)>) -> Self {
-        let mut start = vec![0u32; n + 1];
-        for (a, b, _) in &live {
-            start[(*a).min(*b) as usize + 1] += 1;
-        }
-        for k in 0..n {
-            start[k + 1] += start[k];
-        }
-        let mut fill = start.clone();
-        let mut entries = vec![(0u32, Slot::default()); live.len()];
-        for (a, b, s) in live {
-            let (lo, hi, s) = if a < b { (a, b, s) } else { (b, a, s.flipped()) };
-            entries[fill[lo as usize] as usize] = (hi, s);
-            fill[lo as usize] += 1;
-        }
-        Self { start, entries }
+/// Adds a pair's contribution `o` (force on `a`, n × Ft) to the accumulators of `a` and `b`
+/// (chunk spheres from `lo`), or to the outbox when `b` is in another chunk.
+#[inline(always)]
+fn accumulate(acc: &mut [Line], lo: usize, a: usize, b: usize, o: [f64; 6], outbox: &mut Vec<CrossEntry>) {
+    let fa = &mut acc[a - lo].0;
+    for c in 0..3 {
+        fa[c] += o[c];
+        fa[c + 3] += o[c + 3];
     }
-
-    fn is_empty(&self) -> bool {
-        self.entries.is_empty()
-    }
-
-    /// Maps the indices through a re-sort (new index k held old index `order[k]`).
-    fn renumber(&mut self, order: &[u32]) {
-        let mut inv = vec![0u32; order.len()];
-        for (k, &o) in order.iter().enumerate() {
-            inv[o as usize] = k as u32;
+    if let Some(fb) = acc.get_mut(b.wrapping_sub(lo)) {
+        // `b` is in this chunk (b ≠ a: no sphere pairs with itself).
+        let fb = &mut fb.0;
+        for c in 0..3 {
+            fb[c] -= o[c];
+            fb[c + 3] += o[c + 3];
         }
-        let mut live = Vec::with_capacity(self.entries.len());
-        for lo in 0..order.len() {
-            for &(hi, s) in &self.entries[self.start[lo] as usize..self.start[lo + 1] as usize] {
-                live.push((inv[lo], inv[hi as usize], s));
-            }
-        }
-        *self = OldContacts::new(order.len(), live);
-    }
-
-    /// The old slot of pair (a, b), seen from `a`.
-    #[inline]
-    fn find(&self, a: u32, b: u32) -> Option<Slot> {
-        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let e = &self.entries[self.start[lo as usize] as usize..self.start[lo as usize + 1] as usize];
-        e.iter().find(|(h, _)| *h == hi).map(|&(_, s)| if a == lo { s } else { s.flipped() })
+    } else {
+        outbox.push(CrossEntry { b: b as u32, v: o });
     }
 }
 
@@ -1964,7 +2010,7 @@ mod tests {
                     let mut cross = 0;
                     for _ in 0..150 {
                         sim.step().unwrap();
-                        cross += sim.outbox.iter().map(|o| o.len()).sum::<usize>();
+                        cross += sim.outbox.iter().map(|o| o.cross.len()).sum::<usize>();
                     }
                     (bits(&sim), cross, sim.rebuild_count())
                 })
