@@ -9,6 +9,10 @@
 //! a result). On x86_64 the lanes are one SSE2 register (the baseline of that target), so a
 //! square root or a division of two contacts costs one instruction and the two dependency
 //! chains run side by side; elsewhere they are a plain pair.
+//!
+//! Written by hand rather than taken from a SIMD crate (`wide::f64x2` would serve): the kernel
+//! needs only these few operations, and each is pinned here to the exact scalar IEEE operation,
+//! which the bit-identity with the scalar kernels (tested below) depends on.
 
 #[cfg(target_arch = "x86_64")]
 mod imp {
