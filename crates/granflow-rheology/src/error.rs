@@ -114,11 +114,7 @@ pub(crate) fn check_param(
     bounds: Bounds,
     unit: &str,
 ) -> Result<()> {
-    if contains(value, lo, hi, bounds) {
-        Ok(())
-    } else {
-        Err(RheologyError::InvalidParameter { name, value, range: interval(lo, hi, bounds, unit) })
-    }
+    check(value, lo, hi, bounds, unit, |range| RheologyError::InvalidParameter { name, value, range })
 }
 
 /// Checks a state quantity against an interval.
@@ -130,11 +126,24 @@ pub(crate) fn check_state(
     bounds: Bounds,
     unit: &str,
 ) -> Result<()> {
-    if contains(value, lo, hi, bounds) {
-        Ok(())
-    } else {
-        Err(RheologyError::InvalidState { name, value, range: interval(lo, hi, bounds, unit) })
-    }
+    check(value, lo, hi, bounds, unit, |range| RheologyError::InvalidState { name, value, range })
+}
+
+/// Checks the maximum solid fraction v_s^m ∈ (0, π/(3√2)] (Lun et al. 1984: at most the densest
+/// packing of equal spheres), shared by the models that carry it.
+pub(crate) fn check_max_solid_fraction(value: f64) -> Result<()> {
+    check_param("max_solid_fraction", value, 0.0, crate::kinetic::DENSEST_PACKING, Bounds::OpenLow, "")
+}
+
+fn check(
+    value: f64,
+    lo: f64,
+    hi: f64,
+    bounds: Bounds,
+    unit: &str,
+    error: impl FnOnce(String) -> RheologyError,
+) -> Result<()> {
+    if contains(value, lo, hi, bounds) { Ok(()) } else { Err(error(interval(lo, hi, bounds, unit))) }
 }
 
 #[cfg(test)]

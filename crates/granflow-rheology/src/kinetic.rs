@@ -19,7 +19,7 @@ use num_dual::Dual;
 use serde::{Deserialize, Serialize};
 
 use crate::Scalar;
-use crate::error::{Bounds, Result, check_param, check_state};
+use crate::error::{Bounds, Result, check_max_solid_fraction, check_param, check_state};
 
 /// Densest packing of equal spheres, π/(3√2) ≈ 0.7405: the upper bound of v_s^m.
 pub const DENSEST_PACKING: f64 = 0.740_480_489_693_061;
@@ -37,14 +37,7 @@ pub struct KineticParams {
 impl KineticParams {
     /// Checks v_s^m ∈ (0, π/(3√2)] and ε ∈ (0, 1].
     pub fn validate(&self) -> Result<()> {
-        check_param(
-            "max_solid_fraction",
-            self.max_solid_fraction,
-            0.0,
-            DENSEST_PACKING,
-            Bounds::OpenLow,
-            "",
-        )?;
+        check_max_solid_fraction(self.max_solid_fraction)?;
         check_param("restitution", self.restitution, 0.0, 1.0, Bounds::OpenLow, "")
     }
 

@@ -14,7 +14,7 @@
 use num_dual::{Dual, implicit_derivative};
 use serde::{Deserialize, Serialize};
 
-use super::{additive_state, check_flow_inputs, finite};
+use super::{assemble_state, check_flow_inputs, finite};
 use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
 use crate::error::{Result, RheologyError};
@@ -87,6 +87,6 @@ impl Louge2003 {
         self.kinetic.check_void_ratio(void_ratio.re())?;
         check_flow_inputs(shear_velocity, density)?;
         let t = self.temperature(void_ratio, shear_velocity, density)?;
-        additive_state(&self.kinetic, &self.critical_state, void_ratio, shear_velocity, density, t)
+        assemble_state(&self.kinetic, &self.critical_state, void_ratio, shear_velocity, density, t, None)
     }
 }

@@ -10,26 +10,35 @@ use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
 use crate::error::{Bounds, Result, RheologyError, check_state};
 use crate::kinetic::{KineticParams, solid_fraction};
-use crate::state::{ModelState, Regime};
+use crate::state::{ModelState, Regime, StressCoefficients};
 
-/// The additive state of Savage (1982) and Louge (2003) at a given granular temperature T:
-/// σz = σz^f + ρ g1 T (Eq. 6.1b, 6.2a, 6.3a), τxz = μ_cs σz^f + ρ g2 γ̇d √T (Eq. 6.1c, 6.2b, 6.3b).
-/// The two models differ only in T (Eq. 6.2n against the root of Eq. 6.5b).
-pub(crate) fn additive_state<D: Scalar>(
+/// The state at a given granular temperature T, with the thesis's stress coefficients where
+/// given (Eq. 6.9): σz = β2 σz^f + β3 ρ g1 T, τxz = β2 μ_cs σz^f + β1 ρ g2 γ̇d √T. Without
+/// coefficients this is the additive state of Savage (1982) and Louge (2003), σz = σz^f + ρ g1 T
+/// (Eq. 6.1b, 6.2a, 6.3a), τxz = μ_cs σz^f + ρ g2 γ̇d √T (Eq. 6.1c, 6.2b, 6.3b); those two models
+/// differ only in T (Eq. 6.2n against the root of Eq. 6.5b). With coefficients, T is Eq. 6.14.
+pub(crate) fn assemble_state<D: Scalar>(
     kinetic: &KineticParams,
     critical_state: &CriticalStateLine,
     void_ratio: D,
     shear_velocity: D,
     density: f64,
     temperature: D,
+    coefficients: Option<StressCoefficients<D>>,
 ) -> Result<ModelState<D>> {
     let (e, gd) = (void_ratio.re(), shear_velocity.re());
     let v = solid_fraction(void_ratio);
     let t = finite("granular_temperature", temperature, e, gd)?;
-    let sigma_f = critical_state.frictional_normal_stress(void_ratio);
-    let tau_f = sigma_f * critical_state.friction;
-    let sigma_c = kinetic.g1(v) * t * density;
-    let tau_c = kinetic.g2(v) * shear_velocity * t.sqrt() * density;
+    let mut sigma_f = critical_state.frictional_normal_stress(void_ratio);
+    let mut tau_f = sigma_f * critical_state.friction;
+    let mut sigma_c = kinetic.g1(v) * t * density;
+    let mut tau_c = kinetic.g2(v) * shear_velocity * t.sqrt() * density;
+    if let Some(c) = coefficients {
+        sigma_f *= c.beta2;
+        tau_f *= c.beta2;
+        sigma_c *= c.beta3;
+        tau_c *= c.beta1;
+    }
     let sigma_z = finite_positive("sigma_z", sigma_f + sigma_c, e, gd)?;
     let tau_xz = finite("tau_xz", tau_f + tau_c, e, gd)?;
     Ok(ModelState {
@@ -40,7 +49,7 @@ pub(crate) fn additive_state<D: Scalar>(
         collisional_normal_stress: Some(sigma_c),
         frictional_shear_stress: Some(tau_f),
         collisional_shear_stress: Some(tau_c),
-        coefficients: None,
+        coefficients,
         regime: Regime::from_collisional_share((sigma_c / sigma_z).re()),
     })
 }

@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use super::{check_flow_inputs, finite_positive};
 use crate::Scalar;
-use crate::error::{Bounds, Result, check_param, check_state};
-use crate::kinetic::{DENSEST_PACKING, solid_fraction, void_ratio};
+use crate::error::{Bounds, Result, check_max_solid_fraction, check_param, check_state};
+use crate::kinetic::{solid_fraction, void_ratio};
 use crate::state::{ModelState, Regime};
 
 /// Parameters of the μ(I) rheology. [`MuI::JOP_2006`] gives the glass-bead values of Jop et al.
@@ -62,14 +62,7 @@ impl MuI {
             Bounds::Open,
             "",
         )?;
-        check_param(
-            "max_solid_fraction",
-            self.max_solid_fraction,
-            0.0,
-            DENSEST_PACKING,
-            Bounds::OpenLow,
-            "",
-        )?;
+        check_max_solid_fraction(self.max_solid_fraction)?;
         check_param(
             "min_solid_fraction",
             self.min_solid_fraction,

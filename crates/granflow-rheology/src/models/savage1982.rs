@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{additive_state, check_flow_inputs};
+use super::{assemble_state, check_flow_inputs};
 use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
 use crate::error::Result;
@@ -42,6 +42,6 @@ impl Savage1982 {
         check_flow_inputs(shear_velocity, density)?;
         let v = solid_fraction(void_ratio);
         let t = self.kinetic.homogeneous_temperature(v, shear_velocity);
-        additive_state(&self.kinetic, &self.critical_state, void_ratio, shear_velocity, density, t)
+        assemble_state(&self.kinetic, &self.critical_state, void_ratio, shear_velocity, density, t, None)
     }
 }

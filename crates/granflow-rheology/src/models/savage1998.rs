@@ -17,8 +17,8 @@ use serde::{Deserialize, Serialize};
 use super::{check_flow_inputs, finite, finite_positive};
 use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
-use crate::error::{Bounds, Result, check_param, check_state};
-use crate::kinetic::{DENSEST_PACKING, solid_fraction, void_ratio};
+use crate::error::{Bounds, Result, check_max_solid_fraction, check_param, check_state};
+use crate::kinetic::{solid_fraction, void_ratio};
 use crate::state::{ModelState, Regime};
 
 /// Parameters of the Savage (1998) model.
@@ -39,14 +39,7 @@ pub struct Savage1998 {
 impl Savage1998 {
     /// Checks every parameter.
     pub fn validate(&self) -> Result<()> {
-        check_param(
-            "max_solid_fraction",
-            self.max_solid_fraction,
-            0.0,
-            DENSEST_PACKING,
-            Bounds::OpenLow,
-            "",
-        )?;
+        check_max_solid_fraction(self.max_solid_fraction)?;
         check_param("ad_product", self.ad_product, 0.0, f64::INFINITY, Bounds::Open, "")?;
         self.csl().validate()
     }

@@ -32,12 +32,12 @@
 use num_dual::{Dual, Dual64, implicit_derivative};
 use serde::{Deserialize, Serialize};
 
-use super::{check_flow_inputs, finite, finite_positive, min_re};
+use super::{assemble_state, check_flow_inputs, finite, min_re};
 use crate::Scalar;
 use crate::critical_state::CriticalStateLine;
 use crate::error::{Bounds, Result, RheologyError, check_param};
 use crate::kinetic::{KineticParams, solid_fraction};
-use crate::state::{ModelState, Regime, StressCoefficients};
+use crate::state::{ModelState, StressCoefficients};
 
 /// Constants m1…m5 of the empirical β1 of Eq. 6.15, with γ̇d in m/s.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -438,28 +438,10 @@ impl StressCoefficient {
     /// 6.14).
     pub fn state<D: Scalar>(&self, void_ratio: D, shear_velocity: D, density: f64) -> Result<ModelState<D>> {
         let c = self.coefficients(void_ratio, shear_velocity, density)?;
-        let (e, gd) = (void_ratio.re(), shear_velocity.re());
         let kt = &self.kinetic;
         let v = solid_fraction(void_ratio);
-        let t =
-            finite("granular_temperature", kt.homogeneous_temperature(v, shear_velocity) * c.beta1, e, gd)?;
-        let sigma_f = self.critical_state.frictional_normal_stress(void_ratio) * c.beta2;
-        let tau_f = self.critical_state.frictional_shear_stress(void_ratio) * c.beta2;
-        let sigma_c = kt.g1(v) * t * density * c.beta3;
-        let tau_c = kt.g2(v) * shear_velocity * t.sqrt() * density * c.beta1;
-        let sigma_z = finite_positive("sigma_z", sigma_f + sigma_c, e, gd)?;
-        let tau_xz = finite("tau_xz", tau_f + tau_c, e, gd)?;
-        Ok(ModelState {
-            sigma_z,
-            tau_xz,
-            granular_temperature: Some(t),
-            frictional_normal_stress: Some(sigma_f),
-            collisional_normal_stress: Some(sigma_c),
-            frictional_shear_stress: Some(tau_f),
-            collisional_shear_stress: Some(tau_c),
-            coefficients: Some(c),
-            regime: Regime::from_collisional_share((sigma_c / sigma_z).re()),
-        })
+        let t = kt.homogeneous_temperature(v, shear_velocity) * c.beta1;
+        assemble_state(kt, &self.critical_state, void_ratio, shear_velocity, density, t, Some(c))
     }
 }
 
@@ -468,6 +450,7 @@ mod tests {
     use super::*;
     use crate::kinetic::solid_fraction;
     use crate::presets::preset;
+    use crate::state::Regime;
     use crate::{ModelKind, Rheology};
     use approx::assert_relative_eq;
     use num_dual::{Dual64, DualStruct};
