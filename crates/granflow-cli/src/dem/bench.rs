@@ -82,8 +82,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "contacts": sim.thermo().contacts,
             "wall_seconds": wall,
             "particle_steps_per_second": n as f64 * args.steps as f64 / wall,
+            "state_fingerprint": format!("{:016x}", state_fingerprint(&sim.particles)),
         }))
     })??;
     println!("{}", serde_json::to_string(&result)?);
     Ok(())
+}
+
+/// FNV-1a (Fowler, Noll, Vo) 64-bit hash over the ids and the bits of every position,
+/// velocity, spin, force and torque, in id order: two runs with equal fingerprints ended in
+/// the same state bit for bit (up to a 2⁻⁶⁴ chance), which is how engine changes meant to keep
+/// the numbers are checked, and how the thread-count independence can be seen from the CLI.
+fn state_fingerprint(p: &granflow_dem::particles::Particles) -> u64 {
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by_key(|&k| p.id[k]);
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: u64| {
+        for byte in x.to_le_bytes() {
+            h ^= byte as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    for k in order {
+        eat(p.id[k] as u64);
+        for v in [p.position[k], p.velocity[k], p.spin[k], p.force[k], p.torque[k]] {
+            for c in v {
+                eat(c.to_bits());
+            }
+        }
+    }
+    h
 }
