@@ -56,7 +56,10 @@ impl Domain {
         let l = self.lengths();
         for k in 0..3 {
             if self.periodic[k] {
-                let mut u = (x[k] - self.lo[k]).rem_euclid(l[k]);
+                let d = x[k] - self.lo[k];
+                // Inside the box (nearly always): rem_euclid would return d itself; skip its
+                // fmod call (same bits, a fraction of the cost of a rebuild).
+                let mut u = if (0.0..l[k]).contains(&d) { d } else { d.rem_euclid(l[k]) };
                 if u >= l[k] {
                     u = 0.0;
                 }

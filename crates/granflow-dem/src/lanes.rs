@@ -1,5 +1,6 @@
-//! Two f64 lanes evaluated together, for contact kernels that process two independent contacts
-//! at once (see [`crate::contact::ContactKernel::evaluate2`]).
+//! f64 lanes evaluated together, for contact kernels that process two or four independent
+//! contacts at once (see [`crate::contact::PackedKernel`]): [`F2`] (one SSE2 register) and
+//! [`F4`] (two of them), both behind the [`Lanes`] trait a kernel is written against once.
 //!
 //! Every operation is the IEEE operation of the scalar code applied to each lane (add, sub,
 //! mul, div, sqrt are correctly rounded in both forms; negation flips the sign bit), so a
@@ -250,44 +251,202 @@ mod imp {
 
 pub(crate) use imp::{F2, M2};
 
-/// A 3-vector of lane pairs (component-major: x of both contacts, then y, then z).
-pub(crate) type V2 = [F2; 3];
+use std::ops::{Add, Div, Mul, Neg, Sub};
 
-/// Packs two 3-vectors into lanes.
-#[inline(always)]
-pub(crate) fn v2(a: &[f64; 3], b: &[f64; 3]) -> V2 {
-    [F2::new(a[0], b[0]), F2::new(a[1], b[1]), F2::new(a[2], b[2])]
+/// `N` f64 lanes: what a kernel written once for any lane count needs. Every operation is,
+/// lane by lane, the scalar IEEE operation (see the module documentation).
+pub(crate) trait Lanes<const N: usize>:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// A lane mask.
+    type Mask: Copy;
+    /// The lanes of `a`.
+    fn from_array(a: [f64; N]) -> Self;
+    /// Every lane `a`.
+    fn splat(a: f64) -> Self;
+    /// The lanes.
+    fn to_array(self) -> [f64; N];
+    /// Square root of each lane.
+    fn sqrt(self) -> Self;
+    /// `max(0.0)` of each lane (NaN gives 0).
+    fn max0(self) -> Self;
+    /// self > o, lane-wise (false for NaN).
+    fn gt(self, o: Self) -> Self::Mask;
+    /// self == o, lane-wise.
+    fn eq(self, o: Self) -> Self::Mask;
+    /// Per lane: `a` where `m`, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Lane-wise or of two masks.
+    fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// The mask's lanes as booleans.
+    fn mask_to_array(m: Self::Mask) -> [bool; N];
 }
 
-/// The two 3-vectors of a lane triple.
+impl Lanes<2> for F2 {
+    type Mask = M2;
+    #[inline(always)]
+    fn from_array(a: [f64; 2]) -> Self {
+        F2::new(a[0], a[1])
+    }
+    #[inline(always)]
+    fn splat(a: f64) -> Self {
+        F2::splat(a)
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 2] {
+        self.get()
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F2::sqrt(self)
+    }
+    #[inline(always)]
+    fn max0(self) -> Self {
+        F2::max0(self)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> M2 {
+        F2::gt(self, o)
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> M2 {
+        F2::eq(self, o)
+    }
+    #[inline(always)]
+    fn select(m: M2, a: Self, b: Self) -> Self {
+        F2::select(m, a, b)
+    }
+    #[inline(always)]
+    fn or(a: M2, b: M2) -> M2 {
+        a.or(b)
+    }
+    #[inline(always)]
+    fn mask_to_array(m: M2) -> [bool; 2] {
+        m.get()
+    }
+}
+
+/// Four f64 lanes as two independent pairs: each operation is issued on both pairs one
+/// after the other, so two dependency chains of a kernel are interleaved instruction by
+/// instruction (the out-of-order window of the CPU is too short to overlap two whole
+/// contact evaluations written one after the other).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct F4([F2; 2]);
+
+macro_rules! op4 {
+    ($t:ident, $f:ident, $o:tt) => {
+        impl $t for F4 {
+            type Output = F4;
+            #[inline(always)]
+            fn $f(self, o: F4) -> F4 {
+                F4([self.0[0] $o o.0[0], self.0[1] $o o.0[1]])
+            }
+        }
+    };
+}
+op4!(Add, add, +);
+op4!(Sub, sub, -);
+op4!(Mul, mul, *);
+op4!(Div, div, /);
+
+impl Neg for F4 {
+    type Output = F4;
+    #[inline(always)]
+    fn neg(self) -> F4 {
+        F4([-self.0[0], -self.0[1]])
+    }
+}
+
+impl Lanes<4> for F4 {
+    type Mask = [M2; 2];
+    #[inline(always)]
+    fn from_array(a: [f64; 4]) -> Self {
+        F4([F2::new(a[0], a[1]), F2::new(a[2], a[3])])
+    }
+    #[inline(always)]
+    fn splat(a: f64) -> Self {
+        F4([F2::splat(a); 2])
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 4] {
+        let ([a, b], [c, d]) = (self.0[0].get(), self.0[1].get());
+        [a, b, c, d]
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F4([self.0[0].sqrt(), self.0[1].sqrt()])
+    }
+    #[inline(always)]
+    fn max0(self) -> Self {
+        F4([self.0[0].max0(), self.0[1].max0()])
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> [M2; 2] {
+        [self.0[0].gt(o.0[0]), self.0[1].gt(o.0[1])]
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> [M2; 2] {
+        [self.0[0].eq(o.0[0]), self.0[1].eq(o.0[1])]
+    }
+    #[inline(always)]
+    fn select(m: [M2; 2], a: Self, b: Self) -> Self {
+        F4([F2::select(m[0], a.0[0], b.0[0]), F2::select(m[1], a.0[1], b.0[1])])
+    }
+    #[inline(always)]
+    fn or(a: [M2; 2], b: [M2; 2]) -> [M2; 2] {
+        [a[0].or(b[0]), a[1].or(b[1])]
+    }
+    #[inline(always)]
+    fn mask_to_array(m: [M2; 2]) -> [bool; 4] {
+        let ([a, b], [c, d]) = (m[0].get(), m[1].get());
+        [a, b, c, d]
+    }
+}
+
+/// A 3-vector of lanes (component-major: x of every contact, then y, then z).
+pub(crate) type VL<L> = [L; 3];
+
+/// Packs `N` 3-vectors into lanes.
 #[inline(always)]
-pub(crate) fn unv2(v: V2) -> [[f64; 3]; 2] {
-    let [x, y, z] = v.map(F2::get);
-    [[x[0], y[0], z[0]], [x[1], y[1], z[1]]]
+pub(crate) fn pack<L: Lanes<N>, const N: usize>(v: [&[f64; 3]; N]) -> VL<L> {
+    [L::from_array(v.map(|x| x[0])), L::from_array(v.map(|x| x[1])), L::from_array(v.map(|x| x[2]))]
+}
+
+/// The `N` 3-vectors of a lane triple.
+#[inline(always)]
+pub(crate) fn unpack<L: Lanes<N>, const N: usize>(v: VL<L>) -> [[f64; 3]; N] {
+    let [x, y, z] = v.map(L::to_array);
+    std::array::from_fn(|k| [x[k], y[k], z[k]])
 }
 
 /// a · b, as the scalar `vec3::dot`: (a₀b₀ + a₁b₁) + a₂b₂.
 #[inline(always)]
-pub(crate) fn dot2(a: V2, b: V2) -> F2 {
+pub(crate) fn dotl<L: Lanes<N>, const N: usize>(a: VL<L>, b: VL<L>) -> L {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// a + s·b, as the scalar `vec3::axpy`.
 #[inline(always)]
-pub(crate) fn axpy2(a: V2, s: F2, b: V2) -> V2 {
+pub(crate) fn axpyl<L: Lanes<N>, const N: usize>(a: VL<L>, s: L, b: VL<L>) -> VL<L> {
     [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
 }
 
 /// s·a, as the scalar `vec3::scale` (a₀s, a₁s, a₂s).
 #[inline(always)]
-pub(crate) fn scale2(a: V2, s: F2) -> V2 {
+pub(crate) fn scalel<L: Lanes<N>, const N: usize>(a: VL<L>, s: L) -> VL<L> {
     [a[0] * s, a[1] * s, a[2] * s]
+}
+
+/// a × b, as the scalar `vec3::cross`.
+#[inline(always)]
+pub(crate) fn cross_l<L: Lanes<N>, const N: usize>(a: VL<L>, b: VL<L>) -> VL<L> {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 /// Per lane: `a` where `m`, else `b`.
 #[inline(always)]
-pub(crate) fn select2(m: M2, a: V2, b: V2) -> V2 {
-    [F2::select(m, a[0], b[0]), F2::select(m, a[1], b[1]), F2::select(m, a[2], b[2])]
+pub(crate) fn selectl<L: Lanes<N>, const N: usize>(m: L::Mask, a: VL<L>, b: VL<L>) -> VL<L> {
+    [L::select(m, a[0], b[0]), L::select(m, a[1], b[1]), L::select(m, a[2], b[2])]
 }
 
 #[cfg(test)]

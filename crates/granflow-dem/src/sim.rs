@@ -11,9 +11,11 @@
 //!    their own accumulators (no shared writes); contributions to spheres of other chunks go to
 //!    the chunk's outbox and are added afterwards in chunk order. Wall contacts follow in fixed
 //!    order. The chunks do not depend on the number of threads, so neither do the results.
-//!    Within a chunk a branch-free distance sweep lists the touching pairs, then a contact
-//!    sweep evaluates them two at a time (`ContactKernel::evaluate2`, lane by lane the bits of
-//!    the scalar kernel) and adds their contributions in pair order.
+//!    Within a chunk a branch-free distance sweep (two pairs per iteration, in lanes) lists the
+//!    touching pairs, then a contact sweep gathers their inputs and evaluates them four at a
+//!    time in lanes (`PackedKernel`, lane by lane the bits of the scalar kernel) and adds
+//!    their contributions in pair order. A pair out of contact has state 0 and its record is
+//!    not cleared (`PairList::slot`).
 //! 4. Record the load on every group and wall.
 //! 5. Second half kick of free spheres (fused with the gather of step 3).
 
@@ -22,10 +24,13 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::{ContactKernel, ContactModel, LawTable, PairInput, PairOutput, WallContactSpec};
+use crate::contact::{
+    ContactKernel, ContactModel, LawTable, PackedInput, PackedKernel, PairInput, PairOutput, WallContactSpec,
+};
 use crate::domain::Domain;
 use crate::error::{DemError, check_range};
 use crate::group::{Group, GroupId, Load, Motion};
+use crate::lanes::{F2, F4, Lanes, VL, cross_l, unpack};
 use crate::material::Material;
 use crate::neighbor;
 use crate::particles::{ParticleSpec, Particles};
@@ -46,6 +51,12 @@ struct Geo([f64; 4]);
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(64))]
 struct Line([f64; 8]);
+
+/// A sphere's sums in the force pass: force (3) and Σ n × Ft (3). Six numbers, not padded to
+/// a cache line: the sums are a pass over memory of their own (zeroed, filled, read), and
+/// 48 bytes instead of 64 a sphere is a quarter less of it.
+#[derive(Clone, Copy, Debug, Default)]
+struct Acc([f64; 6]);
 
 /// Slots keyed by their history key, sorted.
 type KeyedSlots = Vec<(u64, Slot)>;
@@ -100,7 +111,13 @@ impl PairList {
         self.a.len()
     }
 
+    /// Pair `k`'s slot. A pair out of contact (state 0) has the default slot whatever its
+    /// record holds: records are not cleared when a contact opens or a list is rebuilt (that
+    /// cost a pass over every record), the state byte says whether one is meaningful.
     fn slot(&self, k: usize) -> Slot {
+        if self.state[k] == 0 {
+            return Slot::default();
+        }
         let r = &self.rec[k];
         Slot {
             hist: r.hist,
@@ -116,14 +133,12 @@ impl PairList {
         self.state[k] = s.state;
     }
 
-    /// Zeroes the outputs of `n` pairs, reusing the columns' memory.
+    /// Marks `n` pairs out of contact, reusing the columns' memory (the records keep
+    /// whatever they held: see [`PairList::slot`]).
     fn reset_outputs(&mut self, n: usize) {
-        fn zero<T: Copy + Default>(v: &mut Vec<T>, n: usize) {
-            v.clear();
-            v.resize(n, T::default());
-        }
-        zero(&mut self.state, n);
-        zero(&mut self.rec, n);
+        self.state.clear();
+        self.state.resize(n, 0);
+        self.rec.resize(n, PairRec::default());
     }
 
     /// Index of the pair stored as (a, b), if any.
@@ -281,7 +296,7 @@ pub struct Simulation {
     geo: Vec<Geo>,
     kin: Vec<Line>,
     /// Reused accumulator of the one-thread force scatter (force, n × Ft).
-    scratch: Vec<Line>,
+    scratch: Vec<Acc>,
     /// Per force-pass chunk, its contributions to spheres of other chunks and its list of
     /// touching pairs (reused buffers).
     outbox: Vec<ChunkBufs>,
@@ -856,14 +871,11 @@ impl Simulation {
         order
     }
 
-    /// The live pairs of the current list (in contact, or with a non-zero history) as
-    /// (a, b, pair index), in pair order.
+    /// The live pairs of the current list (those with a state: in contact at the last force
+    /// pass) as (a, b, pair index), in pair order.
     fn live_pairs(&self) -> Vec<(u32, u32, u32)> {
         let pl = &self.pairs;
-        (0..pl.len())
-            .filter(|&k| pl.state[k] & IN_CONTACT != 0 || pl.rec[k].hist != [0.0; 3])
-            .map(|k| (pl.a[k], pl.b[k], k as u32))
-            .collect()
+        (0..pl.len()).filter(|&k| pl.state[k] != 0).map(|k| (pl.a[k], pl.b[k], k as u32)).collect()
     }
 
     /// The live wall contacts keyed by (sphere id, wall index), sorted.
@@ -971,7 +983,7 @@ impl Simulation {
         self.law = law;
     }
 
-    fn force_pass_with<K: ContactKernel>(
+    fn force_pass_with<K: PackedKernel>(
         &mut self,
         table: &[K],
         wtable: &[K],
@@ -989,6 +1001,7 @@ impl Simulation {
             ns: self.cfg.species.len(),
             dt,
             shifts: neighbor::shift_table(&self.cfg.domain),
+            pa: &pl.a,
             pb: &pl.b,
             psh: &pl.shift,
             a_start: &pl.a_start,
@@ -998,7 +1011,7 @@ impl Simulation {
         // to a `b` of another chunk goes to the chunk's outbox, in pair order. Chunks never
         // write each other's data.
         let acc = &mut self.scratch;
-        acc.resize(n, Line::default());
+        acc.resize(n, Acc::default());
         self.outbox.resize_with(nchunks, ChunkBufs::default);
         let cols = PairCols { state: &mut pl.state, rec: &mut pl.rec };
         ctx.chunks(0, nchunks, cols, acc, &mut self.outbox);
@@ -1403,7 +1416,7 @@ struct FinishCols<'a> {
     torque: &'a mut [Vec3],
     v: &'a mut [Vec3],
     w: &'a mut [Vec3],
-    acc: &'a [Line],
+    acc: &'a [Acc],
     radius: &'a [f64],
     im: &'a [f64],
     ii: &'a [f64],
@@ -1524,6 +1537,7 @@ struct PassCtx<'a, K> {
     ns: usize,
     dt: f64,
     shifts: [Vec3; 27],
+    pa: &'a [u32],
     pb: &'a [u32],
     psh: &'a [u8],
     a_start: &'a [u32],
@@ -1559,11 +1573,11 @@ struct CrossEntry {
     v: [f64; 6],
 }
 
-impl<K: ContactKernel> PassCtx<'_, K> {
+impl<K: PackedKernel> PassCtx<'_, K> {
     /// Runs chunks `c0 .. c1` (`cols` and `acc` cover exactly their pairs and particles),
     /// splitting the range in halves for rayon; the arithmetic of each chunk is the same
     /// however the halves are scheduled.
-    fn chunks(&self, c0: usize, c1: usize, cols: PairCols<'_>, acc: &mut [Line], outbox: &mut [ChunkBufs]) {
+    fn chunks(&self, c0: usize, c1: usize, cols: PairCols<'_>, acc: &mut [Acc], outbox: &mut [ChunkBufs]) {
         match c1 - c0 {
             0 => {}
             1 => self.chunk(c0, cols, acc, &mut outbox[0]),
@@ -1590,7 +1604,7 @@ impl<K: ContactKernel> PassCtx<'_, K> {
     /// the same (pair) order, so every sum is formed exactly as in a single sweep, while the
     /// long dependency chains of consecutive contacts (square roots, divisions) overlap
     /// instead of being cut by mispredicted branches.
-    fn chunk(&self, c: usize, cols: PairCols<'_>, acc: &mut [Line], bufs: &mut ChunkBufs) {
+    fn chunk(&self, c: usize, cols: PairCols<'_>, acc: &mut [Acc], bufs: &mut ChunkBufs) {
         let lo = c * CHUNK;
         let hi = lo + acc.len();
         let p0 = self.a_start[lo] as usize;
@@ -1601,66 +1615,25 @@ impl<K: ContactKernel> PassCtx<'_, K> {
             hits.resize(np, 0);
         }
         for l in acc.iter_mut() {
-            *l = Line::default();
+            *l = Acc::default();
         }
         let PairCols { state, rec } = cols;
         assert!(state.len() == np && rec.len() == np);
         let pb = &self.pb[p0..p0 + np];
         let psh = &self.psh[p0..p0 + np];
         // Sweep 1: distances. `hits` receives (pair index in the chunk) << 32 | a.
-        let mut nh = 0;
-        for i in lo..hi {
-            let (k0, k1) = (self.a_start[i] as usize - p0, self.a_start[i + 1] as usize - p0);
-            let xa = self.geo[i].0;
-            for j in k0..k1 {
-                if let Some(&bn) = pb.get(j + AHEAD) {
-                    // The partner of a pair a few iterations ahead: its data arrive while this
-                    // pair is checked (the sweep is bound by the latency of these loads).
-                    prefetch(&self.geo[bn as usize]);
-                }
-                let xb = &self.geo[pb[j] as usize].0;
-                let sh = &self.shifts[psh[j] as usize];
-                let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
-                let rsum = xa[3] + xb[3];
-                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let touching = r2 < rsum * rsum;
-                // Written always, kept only when touching (the next write lands on it
-                // otherwise): no branch on `touching`.
-                hits[nh] = (j as u64) << 32 | i as u64;
-                nh += touching as usize;
-                // A contact that just opened: clear its slot (rare, so well predicted; `&`
-                // instead of `&&` keeps `touching` out of the branch).
-                if !touching & (state[j] != 0) {
-                    state[j] = 0;
-                    rec[j] = PairRec::default();
-                }
-            }
-        }
-        // Sweep 2: the touching pairs, in pair order, two at a time (`evaluate2`: exactly the
-        // bits of one at a time); their contributions are added in pair order.
+        let nh = self.distance_sweep(lo, hi, p0, pb, psh, state, &mut hits[..np]);
+        // Sweep 2: the touching pairs, in pair order, four (then two) at a time in lanes
+        // (`PackedKernel`: exactly the bits of one at a time); their contributions are added
+        // in pair order.
         let dt = self.dt;
         let mut h = 0;
-        while h + 1 < nh {
-            for &e in hits[..nh].get(h + AHEAD2..h + AHEAD2 + 2).unwrap_or(&[]) {
-                // Partner kinematics and the pair's history of a contact a few ahead.
-                let j = (e >> 32) as usize;
-                prefetch(&self.kin[pb[j] as usize]);
-                prefetch(&rec[j]);
-            }
-            let (e0, e1) = (hits[h], hits[h + 1]);
-            let (j0, i0) = ((e0 >> 32) as usize, (e0 & 0xffff_ffff) as usize);
-            let (j1, i1) = ((e1 >> 32) as usize, (e1 & 0xffff_ffff) as usize);
-            let (b0, b1) = (pb[j0] as usize, pb[j1] as usize);
-            let (inp0, c0) = self.input(i0, b0, psh[j0]);
-            let (inp1, c1) = self.input(i1, b1, psh[j1]);
-            // j0 < j1 (pair order): two disjoint histories.
-            let (rl, rr) = rec.split_at_mut(j1);
-            let (r0, r1) = (&mut rl[j0], &mut rr[0]);
-            let [o0, o1] = K::evaluate2([c0, c1], [&inp0, &inp1], [&mut r0.hist, &mut r1.hist], dt);
-            let v0 = store(&inp0, &o0, &mut state[j0], r0);
-            let v1 = store(&inp1, &o1, &mut state[j1], r1);
-            accumulate(acc, lo, i0, b0, v0, &mut bufs.cross);
-            accumulate(acc, lo, i1, b1, v1, &mut bufs.cross);
+        while h + 4 <= nh {
+            self.contacts_packed::<F4, 4>(&hits[h..nh], state, rec, acc, lo, &mut bufs.cross);
+            h += 4;
+        }
+        while h + 2 <= nh {
+            self.contacts_packed::<F2, 2>(&hits[h..nh], state, rec, acc, lo, &mut bufs.cross);
             h += 2;
         }
         if h < nh {
@@ -1668,10 +1641,171 @@ impl<K: ContactKernel> PassCtx<'_, K> {
             let (j, i) = ((e >> 32) as usize, (e & 0xffff_ffff) as usize);
             let b = pb[j] as usize;
             let (inp, c) = self.input(i, b, psh[j]);
+            if state[j] == 0 {
+                rec[j].hist = [0.0; 3];
+            }
             let o = c.evaluate(&inp, &mut rec[j].hist, dt);
             let v = store(&inp, &o, &mut state[j], &mut rec[j]);
             accumulate(acc, lo, i, b, v, &mut bufs.cross);
         }
+    }
+
+    /// Sweep 1 of [`PassCtx::chunk`] over the pairs of spheres `lo .. hi` (`pb`, `psh`,
+    /// `state` hold exactly those pairs, the first being pair `p0`): appends the touching
+    /// pairs to `hits` as (pair index in the chunk) << 32 | a, zeroes the state of every pair
+    /// out of contact, returns the number of hits. Kept out of line: the sweep runs over every
+    /// pair of the list and is its own small loop.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn distance_sweep(
+        &self,
+        lo: usize,
+        hi: usize,
+        p0: usize,
+        pb: &[u32],
+        psh: &[u8],
+        state: &mut [u8],
+        hits: &mut [u64],
+    ) -> usize {
+        let geo = self.geo;
+        let shifts = &self.shifts;
+        let np = pb.len();
+        let pa = &self.pa[p0..p0 + np];
+        debug_assert!(self.a_start[lo] as usize == p0 && self.a_start[hi] as usize == p0 + np);
+        let mut nh = 0;
+        // One flat loop over the pairs (their `a` from its column), not a loop over the
+        // spheres with an inner loop over their few pairs: the exit of that inner loop (after
+        // 0 to 10 pairs, in no pattern) was a mispredicted branch for nearly every sphere.
+        // Two pairs per iteration, in lanes (lane by lane the scalar arithmetic of `input`).
+        let mut j = 0;
+        while j + 2 <= np {
+            for &bn in pb.get(j + AHEAD..j + AHEAD + 2).unwrap_or(&[]) {
+                // Partners of pairs a few iterations ahead: their data arrive while these
+                // pairs are checked (the sweep is bound by the latency of these loads).
+                prefetch(&geo[bn as usize]);
+            }
+            let (a, b) = ([pa[j], pa[j + 1]], [pb[j], pb[j + 1]]);
+            let (xa, xb) = (a.map(|a| &geo[a as usize].0), b.map(|b| &geo[b as usize].0));
+            let sh = [&shifts[psh[j] as usize], &shifts[psh[j + 1] as usize]];
+            let d: [F2; 3] = std::array::from_fn(|c| {
+                F2::new(xb[0][c], xb[1][c]) + F2::new(sh[0][c], sh[1][c]) - F2::new(xa[0][c], xa[1][c])
+            });
+            let rsum = F2::new(xa[0][3], xa[1][3]) + F2::new(xb[0][3], xb[1][3]);
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            // r2 < rsum², as rsum² > r2 (false for NaN either way).
+            let touching = (rsum * rsum).gt(r2).get();
+            for k in 0..2 {
+                // Written always, kept only when touching (the next write lands on it
+                // otherwise): no branch on `touching`.
+                hits[nh] = ((j + k) as u64) << 32 | a[k] as u64;
+                nh += touching[k] as usize;
+                // A pair out of contact has no state (a contact that just opened loses its
+                // history; its record is left as it is, see `PairList::slot`).
+                state[j + k] *= touching[k] as u8;
+            }
+            j += 2;
+        }
+        if j < np {
+            let (a, b) = (pa[j], pb[j]);
+            let (xa, xb) = (&geo[a as usize].0, &geo[b as usize].0);
+            let sh = &shifts[psh[j] as usize];
+            let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
+            let rsum = xa[3] + xb[3];
+            let touching = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rsum * rsum;
+            hits[nh] = (j as u64) << 32 | a as u64;
+            nh += touching as usize;
+            state[j] *= touching as u8;
+        }
+        nh
+    }
+
+    /// Evaluates the first `N` contacts of `hits` (entries as in [`PassCtx::chunk`]) in lanes,
+    /// stores their records and adds their contributions in pair order.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn contacts_packed<L: Lanes<N>, const N: usize>(
+        &self,
+        hits: &[u64],
+        state: &mut [u8],
+        rec: &mut [PairRec],
+        acc: &mut [Acc],
+        lo: usize,
+        cross: &mut Vec<CrossEntry>,
+    ) {
+        let pb = &self.pb[self.a_start[lo] as usize..];
+        let psh = &self.psh[self.a_start[lo] as usize..];
+        for &e in hits.get(AHEAD2..AHEAD2 + N).unwrap_or(&[]) {
+            // Partner kinematics and the pair's history of a contact a few ahead.
+            let j = (e >> 32) as usize;
+            prefetch(&self.kin[pb[j] as usize]);
+            prefetch(&rec[j]);
+        }
+        let j: [usize; N] = std::array::from_fn(|k| (hits[k] >> 32) as usize);
+        let i = std::array::from_fn(|k| (hits[k] & 0xffff_ffff) as usize);
+        let b = j.map(|j| pb[j] as usize);
+        let (inp, c) = self.input_packed::<L, N>(i, b, j.map(|j| psh[j]));
+        // j is increasing (pair order): N disjoint records.
+        let mut rest = rec;
+        let mut base = 0;
+        let recs: [&mut PairRec; N] = std::array::from_fn(|k| {
+            let (r, tail) =
+                std::mem::take(&mut rest)[j[k] - base..].split_first_mut().expect("hit in the chunk");
+            rest = tail;
+            base = j[k] + 1;
+            r
+        });
+        // A new contact (no state) starts from zero history, whatever its record holds.
+        let mut hist: [Vec3; N] =
+            std::array::from_fn(|k| if state[j[k]] != 0 { recs[k].hist } else { [0.0; 3] });
+        let o = K::evaluate_packed(c, &inp, hist.each_mut(), self.dt);
+        let (f, cr) = (unpack::<L, N>(o.force), unpack::<L, N>(cross_l(inp.normal, o.tangential)));
+        let fnt = o.normal_force.to_array();
+        for (k, r) in recs.into_iter().enumerate() {
+            *r = PairRec { hist: hist[k], force: f[k], normal_force: fnt[k] };
+            state[j[k]] = IN_CONTACT | if o.sliding[k] { SLIDING } else { 0 };
+            let v = [f[k][0], f[k][1], f[k][2], cr[k][0], cr[k][1], cr[k][2]];
+            accumulate(acc, lo, i[k], b[k], v, cross);
+        }
+    }
+
+    /// The kernel inputs of `N` touching pairs (`a[k]`, `b[k]`) with periodic images `shift[k]`
+    /// of `b[k]`, in lanes, and their coefficients: lane by lane exactly the arithmetic of
+    /// [`PassCtx::input`] (and so of the distance sweep).
+    #[inline(always)]
+    fn input_packed<L: Lanes<N>, const N: usize>(
+        &self,
+        a: [usize; N],
+        b: [usize; N],
+        shift: [u8; N],
+    ) -> (PackedInput<L>, [&K; N]) {
+        let (xa, xb) = (a.map(|a| &self.geo[a].0), b.map(|b| &self.geo[b].0));
+        let sh = shift.map(|s| &self.shifts[s as usize]);
+        let col = |x: &[&[f64; 4]; N], c: usize| L::from_array(x.map(|x| x[c]));
+        let d: VL<L> = std::array::from_fn(|c| col(&xb, c) + L::from_array(sh.map(|s| s[c])) - col(&xa, c));
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let (ra, rb) = (col(&xa, 3), col(&xb, 3));
+        let rsum = ra + rb;
+        let r = r2.sqrt();
+        let inv = L::splat(1.0) / r;
+        let n = [d[0] * inv, d[1] * inv, d[2] * inv];
+        let (ka, kb) = (a.map(|a| &self.kin[a].0), b.map(|b| &self.kin[b].0));
+        let kc = |x: &[&[f64; 8]; N], c: usize| L::from_array(x.map(|x| x[c]));
+        let wsum: VL<L> = std::array::from_fn(|c| ra * kc(&ka, c + 3) + rb * kc(&kb, c + 3));
+        let w = cross_l(wsum, n);
+        let vrel: VL<L> = std::array::from_fn(|c| kc(&ka, c) - kc(&kb, c) + w[c]);
+        let inp = PackedInput {
+            normal: n,
+            overlap: rsum - r,
+            relative_velocity: vrel,
+            effective_radius: ra * rb / rsum,
+            effective_mass: L::splat(1.0) / (kc(&ka, 6) + kc(&kb, 6)),
+        };
+        let c = if self.ns == 1 {
+            [&self.table[0]; N]
+        } else {
+            std::array::from_fn(|k| &self.table[ka[k][7] as usize * self.ns + kb[k][7] as usize])
+        };
+        (inp, c)
     }
 
     /// The kernel input of a touching pair (a, b) with periodic image `shift` of `b`, and
@@ -1720,7 +1854,7 @@ fn store(inp: &PairInput, o: &PairOutput, state: &mut u8, rec: &mut PairRec) -> 
 /// Adds a pair's contribution `o` (force on `a`, n × Ft) to the accumulators of `a` and `b`
 /// (chunk spheres from `lo`), or to the outbox when `b` is in another chunk.
 #[inline(always)]
-fn accumulate(acc: &mut [Line], lo: usize, a: usize, b: usize, o: [f64; 6], outbox: &mut Vec<CrossEntry>) {
+fn accumulate(acc: &mut [Acc], lo: usize, a: usize, b: usize, o: [f64; 6], outbox: &mut Vec<CrossEntry>) {
     let fa = &mut acc[a - lo].0;
     for c in 0..3 {
         fa[c] += o[c];

@@ -18,8 +18,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{ContactKernel, PairInput, PairOutput, calibration};
+use super::{ContactKernel, PackedInput, PackedKernel, PackedOutput, PairInput, PairOutput, calibration};
 use crate::error::{DemError, check_range};
+use crate::lanes::{Lanes, axpyl, dotl, pack, scalel, selectl, unpack};
 use crate::vec3::{Vec3, axpy, dot, norm2, scale, sub};
 
 /// Which damping accompanies the Hertz-Mindlin springs.
@@ -91,6 +92,54 @@ impl HertzCoeffs {
     }
 }
 
+impl PackedKernel for HertzCoeffs {
+    /// `N` contacts in lanes ([`crate::lanes`]): the operations of [`HertzCoeffs::evaluate`]
+    /// in the same order, each branch replaced by a lane select, so each lane gives exactly
+    /// the scalar bits; the dependency chains of the contacts (three or four square roots and
+    /// two divisions deep) run side by side with no branch to mispredict.
+    #[inline(always)]
+    fn evaluate_packed<L: Lanes<N>, const N: usize>(
+        c: [&Self; N],
+        inp: &PackedInput<L>,
+        hist: [&mut Vec3; N],
+        dt: f64,
+    ) -> PackedOutput<L, N> {
+        let lane = |f: fn(&HertzCoeffs) -> f64| L::from_array(c.map(f));
+        let zero = L::splat(0.0);
+        let n = inp.normal;
+        let delta = inp.overlap;
+        let s = (inp.effective_radius * delta).sqrt();
+        let fn_el = L::splat(4.0 / 3.0) * lane(|c| c.e_star) * s * delta;
+        let vr = inp.relative_velocity;
+        let vn = dotl(vr, n);
+        let vt = axpyl(vr, -vn, n);
+        let cn = lane(|c| c.cn);
+        let sqrt_ms = L::select(cn.eq(zero), zero, (inp.effective_mass * s).sqrt());
+        let fn_tot = (fn_el + cn * sqrt_ms * vn).max0();
+        // Rotation of the history into the tangent plane (both outcomes of each test, selected).
+        let h: [&Vec3; N] = std::array::from_fn(|k| &*hist[k]);
+        let fs0 = pack::<L, N>(h);
+        let old2 = dotl(fs0, fs0);
+        let rot = axpyl(fs0, -dotl(fs0, n), n);
+        let new2 = dotl(rot, rot);
+        let rescaled = scalel(rot, (old2 / new2).sqrt());
+        let fs = selectl::<L, N>(old2.gt(zero), selectl::<L, N>(new2.gt(zero), rescaled, rot), fs0);
+        let ks = L::splat(8.0) * lane(|c| c.g_star) * s;
+        let fs = axpyl(fs, -ks * L::splat(dt), vt);
+        let limit = lane(|c| c.friction) * fn_el;
+        let fs2 = dotl(fs, fs);
+        let sliding = fs2.gt(limit * limit);
+        let fs = selectl::<L, N>(sliding, scalel(fs, limit / fs2.sqrt()), fs);
+        let cs = lane(|c| c.cs);
+        let ft = selectl::<L, N>(L::or(sliding, cs.eq(zero)), fs, axpyl(fs, -cs * sqrt_ms, vt));
+        let force = [ft[0] - n[0] * fn_tot, ft[1] - n[1] * fn_tot, ft[2] - n[2] * fn_tot];
+        for (h, v) in hist.into_iter().zip(unpack::<L, N>(fs)) {
+            *h = v;
+        }
+        PackedOutput { force, tangential: ft, normal_force: fn_tot, sliding: L::mask_to_array(sliding) }
+    }
+}
+
 impl ContactKernel for HertzCoeffs {
     #[inline(always)]
     fn evaluate(&self, inp: &PairInput, hist: &mut Vec3, dt: f64) -> PairOutput {
@@ -131,51 +180,6 @@ impl ContactKernel for HertzCoeffs {
         PairOutput { force: sub(ft, scale(n, fn_tot)), tangential: ft, normal_force: fn_tot, sliding }
     }
 
-    /// Two contacts in lanes ([`crate::lanes`]): the operations of [`HertzCoeffs::evaluate`]
-    /// in the same order, each branch replaced by a lane select, so each lane gives exactly
-    /// the scalar bits; the two dependency chains (three or four square roots and two
-    /// divisions deep) run side by side with no branch to mispredict.
-    #[inline(always)]
-    fn evaluate2(c: [&Self; 2], inp: [&PairInput; 2], hist: [&mut Vec3; 2], dt: f64) -> [PairOutput; 2] {
-        use crate::lanes::{F2, axpy2, dot2, scale2, select2, unv2, v2};
-        let lane = |f: fn(&HertzCoeffs) -> f64| F2::new(f(c[0]), f(c[1]));
-        let zero = F2::splat(0.0);
-        let n = v2(&inp[0].normal, &inp[1].normal);
-        let delta = F2::new(inp[0].overlap, inp[1].overlap);
-        let s = (F2::new(inp[0].effective_radius, inp[1].effective_radius) * delta).sqrt();
-        let fn_el = F2::splat(4.0 / 3.0) * lane(|c| c.e_star) * s * delta;
-        let vr = v2(&inp[0].relative_velocity, &inp[1].relative_velocity);
-        let vn = dot2(vr, n);
-        let vt = axpy2(vr, -vn, n);
-        let cn = lane(|c| c.cn);
-        let ms = F2::new(inp[0].effective_mass, inp[1].effective_mass);
-        let sqrt_ms = F2::select(cn.eq(zero), zero, (ms * s).sqrt());
-        let fn_tot = (fn_el + cn * sqrt_ms * vn).max0();
-        // Rotation of the history into the tangent plane (both outcomes of each test, selected).
-        let fs0 = v2(hist[0], hist[1]);
-        let old2 = dot2(fs0, fs0);
-        let rot = axpy2(fs0, -dot2(fs0, n), n);
-        let new2 = dot2(rot, rot);
-        let rescaled = scale2(rot, (old2 / new2).sqrt());
-        let fs = select2(old2.gt(zero), select2(new2.gt(zero), rescaled, rot), fs0);
-        let ks = F2::splat(8.0) * lane(|c| c.g_star) * s;
-        let fs = axpy2(fs, -ks * F2::splat(dt), vt);
-        let limit = lane(|c| c.friction) * fn_el;
-        let fs2 = dot2(fs, fs);
-        let sliding = fs2.gt(limit * limit);
-        let fs = select2(sliding, scale2(fs, limit / fs2.sqrt()), fs);
-        let cs = lane(|c| c.cs);
-        let ft = select2(sliding.or(cs.eq(zero)), fs, axpy2(fs, -cs * sqrt_ms, vt));
-        let force = [ft[0] - n[0] * fn_tot, ft[1] - n[1] * fn_tot, ft[2] - n[2] * fn_tot];
-        let [h0, h1] = hist;
-        [*h0, *h1] = unv2(fs);
-        let (f, t, fnt, sl) = (unv2(force), unv2(ft), fn_tot.get(), sliding.get());
-        [
-            PairOutput { force: f[0], tangential: t[0], normal_force: fnt[0], sliding: sl[0] },
-            PairOutput { force: f[1], tangential: t[1], normal_force: fnt[1], sliding: sl[1] },
-        ]
-    }
-
     fn normal_stiffness(&self, effective_radius: f64, overlap: f64) -> f64 {
         2.0 * self.e_star * (effective_radius * overlap).sqrt()
     }
@@ -202,6 +206,76 @@ mod tests {
         let ks_pfc = 2.0 * (gm * gm * 3.0 * (1.0 - nu) * r_tilde).cbrt() / (2.0 - nu) * f.cbrt();
         let ks = 8.0 * c.g_star * (r_tilde / 2.0 * delta).sqrt();
         assert!((ks / ks_pfc - 1.0).abs() < 1e-12, "{ks} {ks_pfc}");
+    }
+
+    /// The lane kernels give, contact by contact, the bits of the scalar kernel: sticking,
+    /// sliding, fresh and rotated histories, undamped and damped coefficients.
+    #[test]
+    fn packed_kernels_give_the_scalar_bits() {
+        use crate::lanes::{F2, F4, Lanes, pack};
+        let m = crate::material::Material::thesis_table_3_1();
+        let (e, g) = crate::material::effective_moduli(&m, Some(&m), crate::material::Mixing::Pfc);
+        let coeffs = [
+            HertzCoeffs::new(e, g, 0.6, 0.75, HertzDamping::Pfc).unwrap(),
+            HertzCoeffs::new(e, g, 0.3, 0.5, HertzDamping::Calibrated).unwrap(),
+            HertzCoeffs::new(e, g, 0.6, 0.9, HertzDamping::None).unwrap(),
+        ];
+        // A small deterministic generator (no RNG dependency for a unit test).
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut cases = Vec::new();
+        for k in 0..64 {
+            let d = [uniform(), uniform(), uniform()];
+            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let inp = PairInput {
+                normal: [d[0] / r, d[1] / r, d[2] / r],
+                overlap: 1e-5 * (1.5 + uniform()),
+                relative_velocity: [uniform(), uniform(), 0.1 * uniform()],
+                effective_radius: 0.01,
+                effective_mass: 0.02,
+            };
+            // Fresh, small (sticking) and large (sliding) histories.
+            let scale = [0.0, 1e-3, 10.0][k % 3];
+            let hist = [scale * uniform(), scale * uniform(), scale * uniform()];
+            cases.push((coeffs[k % 3], inp, hist));
+        }
+        fn check<L: Lanes<N>, const N: usize>(cases: &[(HertzCoeffs, PairInput, Vec3)]) {
+            for group in cases.chunks_exact(N) {
+                let c: [&HertzCoeffs; N] = std::array::from_fn(|k| &group[k].0);
+                let inp: [PairInput; N] = std::array::from_fn(|k| group[k].1);
+                let packed = PackedInput::<L> {
+                    normal: pack::<L, N>(inp.each_ref().map(|i| &i.normal)),
+                    overlap: L::from_array(inp.map(|i| i.overlap)),
+                    relative_velocity: pack::<L, N>(inp.each_ref().map(|i| &i.relative_velocity)),
+                    effective_radius: L::from_array(inp.map(|i| i.effective_radius)),
+                    effective_mass: L::from_array(inp.map(|i| i.effective_mass)),
+                };
+                let mut hist: [Vec3; N] = std::array::from_fn(|k| group[k].2);
+                let out = HertzCoeffs::evaluate_packed(c, &packed, hist.each_mut(), 1e-5);
+                let (f, t) =
+                    (crate::lanes::unpack::<L, N>(out.force), crate::lanes::unpack::<L, N>(out.tangential));
+                let fnt = out.normal_force.to_array();
+                for k in 0..N {
+                    let mut h = group[k].2;
+                    let o = group[k].0.evaluate(&group[k].1, &mut h, 1e-5);
+                    let bits = |v: Vec3| v.map(f64::to_bits);
+                    assert_eq!(bits(h), bits(hist[k]), "history, contact {k}");
+                    assert_eq!(bits(o.force), bits(f[k]), "force, contact {k}");
+                    assert_eq!(bits(o.tangential), bits(t[k]), "tangential, contact {k}");
+                    assert_eq!(o.normal_force.to_bits(), fnt[k].to_bits());
+                    assert_eq!(o.sliding, out.sliding[k]);
+                }
+            }
+        }
+        assert!(cases.iter().any(|(c, i, h)| c.evaluate(i, &mut h.clone(), 1e-5).sliding));
+        assert!(cases.iter().any(|(c, i, h)| !c.evaluate(i, &mut h.clone(), 1e-5).sliding));
+        check::<F2, 2>(&cases);
+        check::<F4, 4>(&cases);
     }
 
     #[test]

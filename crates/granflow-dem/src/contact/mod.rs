@@ -16,6 +16,7 @@ pub mod hooke;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DemError, check_range};
+use crate::lanes::{Lanes, VL, pack, unpack};
 use crate::material::{Material, Mixing, effective_moduli};
 use crate::vec3::Vec3;
 
@@ -56,23 +57,87 @@ pub trait ContactKernel: Sync + Send + Copy {
     /// Evaluates the contact. `history` is the law's per-contact history (shear force for
     /// Hertz-Mindlin, shear displacement for LAMMPS Hooke), expressed in `a`'s frame.
     fn evaluate(&self, input: &PairInput, history: &mut Vec3, dt: f64) -> PairOutput;
-    /// Evaluates two independent contacts, `coeffs[k]` being the coefficients of contact k.
-    /// The results must be, bit for bit, those of two [`ContactKernel::evaluate`] calls; the
-    /// default makes exactly those calls, a kernel may instead run both contacts in lanes.
-    #[inline(always)]
-    fn evaluate2(
-        coeffs: [&Self; 2],
-        input: [&PairInput; 2],
-        history: [&mut Vec3; 2],
-        dt: f64,
-    ) -> [PairOutput; 2] {
-        let [h0, h1] = history;
-        [coeffs[0].evaluate(input[0], h0, dt), coeffs[1].evaluate(input[1], h1, dt)]
-    }
     /// Stiffness-like scale used for stable-time-step estimates: the normal stiffness (N/m)
     /// at overlap `overlap` and effective radius `effective_radius`.
     fn normal_stiffness(&self, effective_radius: f64, overlap: f64) -> f64;
 }
+
+/// The inputs of `N` contacts in lanes ([`crate::lanes`]), component-major: what the force
+/// pass hands a [`PackedKernel`]; lane k is contact k's [`PairInput`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PackedInput<L> {
+    /// Unit normals (see [`PairInput::normal`]).
+    pub normal: VL<L>,
+    /// Overlaps δ, m.
+    pub overlap: L,
+    /// Relative contact-point velocities, m/s.
+    pub relative_velocity: VL<L>,
+    /// Effective radii R*, m.
+    pub effective_radius: L,
+    /// Effective masses m*, kg.
+    pub effective_mass: L,
+}
+
+impl<L> PackedInput<L> {
+    /// Contact k's input.
+    #[inline(always)]
+    pub fn unpack<const N: usize>(&self) -> [PairInput; N]
+    where
+        L: Lanes<N>,
+    {
+        let (n, v) = (unpack::<L, N>(self.normal), unpack::<L, N>(self.relative_velocity));
+        let (d, r, m) =
+            (self.overlap.to_array(), self.effective_radius.to_array(), self.effective_mass.to_array());
+        std::array::from_fn(|k| PairInput {
+            normal: n[k],
+            overlap: d[k],
+            relative_velocity: v[k],
+            effective_radius: r[k],
+            effective_mass: m[k],
+        })
+    }
+}
+
+/// The results of `N` contacts in lanes; lane k is contact k's [`PairOutput`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PackedOutput<L, const N: usize> {
+    /// Total forces on `a`, N.
+    pub force: VL<L>,
+    /// Tangential parts, N.
+    pub tangential: VL<L>,
+    /// Total normal force magnitudes, N.
+    pub normal_force: L,
+    /// Whether each contact slid.
+    pub sliding: [bool; N],
+}
+
+/// A kernel that evaluates `N` independent contacts at once, with results that are, bit for
+/// bit, those of `N` [`ContactKernel::evaluate`] calls. The default makes exactly those
+/// calls; a kernel may instead run the contacts in lanes.
+pub(crate) trait PackedKernel: ContactKernel {
+    /// Evaluates contact k with `coeffs[k]`, `input` lane k and `history[k]`.
+    #[inline(always)]
+    fn evaluate_packed<L: Lanes<N>, const N: usize>(
+        coeffs: [&Self; N],
+        input: &PackedInput<L>,
+        history: [&mut Vec3; N],
+        dt: f64,
+    ) -> PackedOutput<L, N> {
+        let inp = input.unpack::<N>();
+        let mut out = [PairOutput::default(); N];
+        for (k, h) in history.into_iter().enumerate() {
+            out[k] = coeffs[k].evaluate(&inp[k], h, dt);
+        }
+        PackedOutput {
+            force: pack::<L, N>(out.each_ref().map(|o| &o.force)),
+            tangential: pack::<L, N>(out.each_ref().map(|o| &o.tangential)),
+            normal_force: L::from_array(out.map(|o| o.normal_force)),
+            sliding: out.map(|o| o.sliding),
+        }
+    }
+}
+
+impl PackedKernel for HookeCoeffs {}
 
 /// The contact law of a simulation, as configured by the user.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
