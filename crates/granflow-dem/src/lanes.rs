@@ -64,6 +64,13 @@ mod imp {
             unsafe { F2(_mm_max_pd(self.0, _mm_setzero_pd())) }
         }
 
+        /// |self| of each lane (the sign bit cleared, as the scalar `abs`).
+        #[inline(always)]
+        pub(crate) fn abs(self) -> Self {
+            // SAFETY: SSE2 is part of the x86_64 baseline; no memory is touched.
+            unsafe { F2(_mm_andnot_pd(_mm_set1_pd(-0.0), self.0)) }
+        }
+
         /// self > o, lane-wise (false for NaN, as the scalar `>`).
         #[inline(always)]
         pub(crate) fn gt(self, o: Self) -> M2 {
@@ -191,6 +198,12 @@ mod imp {
             F2([self.0[0].max(0.0), self.0[1].max(0.0)])
         }
 
+        /// |self| of each lane.
+        #[inline(always)]
+        pub(crate) fn abs(self) -> Self {
+            F2([self.0[0].abs(), self.0[1].abs()])
+        }
+
         /// self > o, lane-wise.
         #[inline(always)]
         pub(crate) fn gt(self, o: Self) -> M2 {
@@ -270,6 +283,8 @@ pub(crate) trait Lanes<const N: usize>:
     fn sqrt(self) -> Self;
     /// `max(0.0)` of each lane (NaN gives 0).
     fn max0(self) -> Self;
+    /// |x| of each lane (sign bit cleared).
+    fn abs(self) -> Self;
     /// self > o, lane-wise (false for NaN).
     fn gt(self, o: Self) -> Self::Mask;
     /// self == o, lane-wise.
@@ -303,6 +318,10 @@ impl Lanes<2> for F2 {
     #[inline(always)]
     fn max0(self) -> Self {
         F2::max0(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        F2::abs(self)
     }
     #[inline(always)]
     fn gt(self, o: Self) -> M2 {
@@ -379,6 +398,10 @@ impl Lanes<4> for F4 {
     #[inline(always)]
     fn max0(self) -> Self {
         F4([self.0[0].max0(), self.0[1].max0()])
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        F4([self.0[0].abs(), self.0[1].abs()])
     }
     #[inline(always)]
     fn gt(self, o: Self) -> [M2; 2] {
@@ -464,6 +487,7 @@ mod tests {
                 assert_eq!((fa * fb).get()[0].to_bits(), (a * b).to_bits());
                 assert_eq!((fa / fb).get()[1].to_bits(), (b / a).to_bits());
                 assert_eq!((-fa).get()[1].to_bits(), (-b).to_bits());
+                assert_eq!(fa.abs().get()[0].to_bits(), a.abs().to_bits());
                 assert_eq!(fa.abs_sqrt_bits(), [a.abs().sqrt().to_bits(), b.abs().sqrt().to_bits()]);
                 if a != 0.0 {
                     // (The sign of max(±0, 0) is left open by f64::max; kernels never meet −0.)

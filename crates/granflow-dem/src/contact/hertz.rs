@@ -212,7 +212,6 @@ mod tests {
     /// sliding, fresh and rotated histories, undamped and damped coefficients.
     #[test]
     fn packed_kernels_give_the_scalar_bits() {
-        use crate::lanes::{F2, F4, Lanes, pack};
         let m = crate::material::Material::thesis_table_3_1();
         let (e, g) = crate::material::effective_moduli(&m, Some(&m), crate::material::Mixing::Pfc);
         let coeffs = [
@@ -220,62 +219,8 @@ mod tests {
             HertzCoeffs::new(e, g, 0.3, 0.5, HertzDamping::Calibrated).unwrap(),
             HertzCoeffs::new(e, g, 0.6, 0.9, HertzDamping::None).unwrap(),
         ];
-        // A small deterministic generator (no RNG dependency for a unit test).
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
-        let mut cases = Vec::new();
-        for k in 0..64 {
-            let d = [uniform(), uniform(), uniform()];
-            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            let inp = PairInput {
-                normal: [d[0] / r, d[1] / r, d[2] / r],
-                overlap: 1e-5 * (1.5 + uniform()),
-                relative_velocity: [uniform(), uniform(), 0.1 * uniform()],
-                effective_radius: 0.01,
-                effective_mass: 0.02,
-            };
-            // Fresh, small (sticking) and large (sliding) histories.
-            let scale = [0.0, 1e-3, 10.0][k % 3];
-            let hist = [scale * uniform(), scale * uniform(), scale * uniform()];
-            cases.push((coeffs[k % 3], inp, hist));
-        }
-        fn check<L: Lanes<N>, const N: usize>(cases: &[(HertzCoeffs, PairInput, Vec3)]) {
-            for group in cases.chunks_exact(N) {
-                let c: [&HertzCoeffs; N] = std::array::from_fn(|k| &group[k].0);
-                let inp: [PairInput; N] = std::array::from_fn(|k| group[k].1);
-                let packed = PackedInput::<L> {
-                    normal: pack::<L, N>(inp.each_ref().map(|i| &i.normal)),
-                    overlap: L::from_array(inp.map(|i| i.overlap)),
-                    relative_velocity: pack::<L, N>(inp.each_ref().map(|i| &i.relative_velocity)),
-                    effective_radius: L::from_array(inp.map(|i| i.effective_radius)),
-                    effective_mass: L::from_array(inp.map(|i| i.effective_mass)),
-                };
-                let mut hist: [Vec3; N] = std::array::from_fn(|k| group[k].2);
-                let out = HertzCoeffs::evaluate_packed(c, &packed, hist.each_mut(), 1e-5);
-                let (f, t) =
-                    (crate::lanes::unpack::<L, N>(out.force), crate::lanes::unpack::<L, N>(out.tangential));
-                let fnt = out.normal_force.to_array();
-                for k in 0..N {
-                    let mut h = group[k].2;
-                    let o = group[k].0.evaluate(&group[k].1, &mut h, 1e-5);
-                    let bits = |v: Vec3| v.map(f64::to_bits);
-                    assert_eq!(bits(h), bits(hist[k]), "history, contact {k}");
-                    assert_eq!(bits(o.force), bits(f[k]), "force, contact {k}");
-                    assert_eq!(bits(o.tangential), bits(t[k]), "tangential, contact {k}");
-                    assert_eq!(o.normal_force.to_bits(), fnt[k].to_bits());
-                    assert_eq!(o.sliding, out.sliding[k]);
-                }
-            }
-        }
-        assert!(cases.iter().any(|(c, i, h)| c.evaluate(i, &mut h.clone(), 1e-5).sliding));
-        assert!(cases.iter().any(|(c, i, h)| !c.evaluate(i, &mut h.clone(), 1e-5).sliding));
-        check::<F2, 2>(&cases);
-        check::<F4, 4>(&cases);
+        let cases = super::super::packed_check::cases(&coeffs, 1e-5, [0.0, 1e-3, 10.0]);
+        super::super::packed_check::assert_packed_is_scalar(&cases, 1e-5);
     }
 
     #[test]

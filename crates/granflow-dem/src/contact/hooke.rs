@@ -10,7 +10,8 @@
 //! rescaled consistently. m* = mi mj/(mi+mj), or the mobile particle's mass when the other is
 //! frozen (LAMMPS `fix freeze`). The operation order follows `pair_gran_hooke_history.cpp`.
 
-use super::{ContactKernel, HookeParams, PairInput, PairOutput};
+use super::{ContactKernel, HookeParams, PackedInput, PackedKernel, PackedOutput, PairInput, PairOutput};
+use crate::lanes::{Lanes, axpyl, dotl, pack, scalel, selectl, unpack};
 use crate::vec3::{Vec3, axpy, dot, norm2, scale, sub};
 
 /// Coefficients of the LAMMPS Hooke law (defaults resolved).
@@ -82,5 +83,81 @@ impl ContactKernel for HookeCoeffs {
 
     fn normal_stiffness(&self, _effective_radius: f64, _overlap: f64) -> f64 {
         self.kn
+    }
+}
+
+impl PackedKernel for HookeCoeffs {
+    /// `N` contacts in lanes ([`crate::lanes`]): the operations of [`HookeCoeffs::evaluate`]
+    /// in the same order, each branch replaced by a lane select (both outcomes computed, each
+    /// lane keeps its own), so each lane gives exactly the scalar bits.
+    #[inline(always)]
+    fn evaluate_packed<L: Lanes<N>, const N: usize>(
+        c: [&Self; N],
+        inp: &PackedInput<L>,
+        hist: [&mut Vec3; N],
+        dt: f64,
+    ) -> PackedOutput<L, N> {
+        let lane = |f: fn(&HookeCoeffs) -> f64| L::from_array(c.map(f));
+        let zero = L::splat(0.0);
+        let n = inp.normal;
+        let meff = inp.effective_mass;
+        let vn = dotl(inp.relative_velocity, n);
+        let fn_raw = lane(|c| c.kn) * inp.overlap + meff * lane(|c| c.gamma_n) * vn;
+        let limited = lane(|c| if c.limit_damping { 1.0 } else { 0.0 }).eq(L::splat(1.0));
+        let fn_tot = L::select(limited, L::select(zero.gt(fn_raw), zero, fn_raw), fn_raw);
+        let vtr = axpyl(inp.relative_velocity, -vn, n);
+        let h: [&Vec3; N] = std::array::from_fn(|k| &*hist[k]);
+        let s = axpyl(pack::<L, N>(h), L::splat(dt), vtr);
+        let shrmag2 = dotl(s, s);
+        let s = axpyl(s, -dotl(s, n), n);
+        let kt = lane(|c| c.kt);
+        let damp = meff * lane(|c| c.gamma_t);
+        let ft = scalel(axpyl(scalel(s, kt), damp, vtr), L::splat(-1.0));
+        let fs2 = dotl(ft, ft);
+        let limit = lane(|c| c.friction) * fn_tot.abs();
+        let sliding = fs2.gt(limit * limit);
+        let ratio = limit / fs2.sqrt();
+        let cc = damp / kt;
+        let s_scaled = {
+            let sc = scalel(axpyl(s, cc, vtr), ratio);
+            let vc = scalel(vtr, cc);
+            [sc[0] - vc[0], sc[1] - vc[1], sc[2] - vc[2]]
+        };
+        let no_shear = shrmag2.eq(zero);
+        let s_slid = selectl::<L, N>(no_shear, s, s_scaled);
+        let ft_slid = selectl::<L, N>(no_shear, [zero; 3], scalel(ft, ratio));
+        let s = selectl::<L, N>(sliding, s_slid, s);
+        let ft = selectl::<L, N>(sliding, ft_slid, ft);
+        for (h, v) in hist.into_iter().zip(unpack::<L, N>(s)) {
+            *h = v;
+        }
+        let force = [ft[0] - n[0] * fn_tot, ft[1] - n[1] * fn_tot, ft[2] - n[2] * fn_tot];
+        PackedOutput { force, tangential: ft, normal_force: fn_tot, sliding: L::mask_to_array(sliding) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lane kernel gives, contact by contact, the bits of the scalar kernel: sticking,
+    /// sliding with and without shear history (dt = 0 and no history: the zero-history branch),
+    /// with and without the normal-force clamp, with and without tangential damping.
+    #[test]
+    fn packed_kernel_gives_the_scalar_bits() {
+        let p = |limit_damping, tangential_damping, friction| HookeParams {
+            kn: 2e5,
+            kt: None,
+            gamma_n: 50.0,
+            gamma_t: None,
+            friction,
+            tangential_damping,
+            limit_damping,
+        };
+        let coeffs = [p(true, true, 0.5), p(false, true, 0.2), p(true, false, 0.8)]
+            .map(|q| HookeCoeffs::from_params(&q));
+        let check = super::super::packed_check::assert_packed_is_scalar::<HookeCoeffs>;
+        check(&super::super::packed_check::cases(&coeffs, 1e-4, [0.0, 1e-6, 1e-2]), 1e-4);
+        check(&super::super::packed_check::cases(&coeffs, 1e-6, [0.0, 0.0, 0.0]), 0.0);
     }
 }

@@ -137,7 +137,78 @@ pub(crate) trait PackedKernel: ContactKernel {
     }
 }
 
-impl PackedKernel for HookeCoeffs {}
+/// Test support: the lane kernels against their scalar forms, bit for bit.
+#[cfg(test)]
+pub(crate) mod packed_check {
+    use super::{PackedInput, PackedKernel, PairInput};
+    use crate::lanes::{F2, F4, Lanes, pack, unpack};
+    use crate::vec3::Vec3;
+
+    /// 64 contacts with pseudo-random unit normals and velocities, overlaps around `overlap`,
+    /// coefficient sets and history magnitudes taken in turn (a small xorshift generator:
+    /// deterministic, no RNG dependency).
+    pub fn cases<K: Copy>(coeffs: &[K], overlap: f64, history: [f64; 3]) -> Vec<(K, PairInput, Vec3)> {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        (0..64)
+            .map(|k| {
+                let d = [uniform(), uniform(), uniform()];
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let inp = PairInput {
+                    normal: [d[0] / r, d[1] / r, d[2] / r],
+                    overlap: overlap * (1.5 + uniform()),
+                    relative_velocity: [uniform(), uniform(), 0.1 * uniform()],
+                    effective_radius: 0.01,
+                    effective_mass: 0.02,
+                };
+                let h = history[k % 3];
+                (coeffs[k % coeffs.len()], inp, [h * uniform(), h * uniform(), h * uniform()])
+            })
+            .collect()
+    }
+
+    /// Asserts that two- and four-lane evaluation of `cases` gives the scalar bits, and that
+    /// the cases contain both sliding and sticking contacts.
+    pub fn assert_packed_is_scalar<K: PackedKernel>(cases: &[(K, PairInput, Vec3)], dt: f64) {
+        let slides = |(c, i, h): &(K, PairInput, Vec3)| c.evaluate(i, &mut h.clone(), dt).sliding;
+        assert!(cases.iter().any(slides) && !cases.iter().all(slides), "cases must mix sliding and sticking");
+        check::<K, F2, 2>(cases, dt);
+        check::<K, F4, 4>(cases, dt);
+    }
+
+    fn check<K: PackedKernel, L: Lanes<N>, const N: usize>(cases: &[(K, PairInput, Vec3)], dt: f64) {
+        for group in cases.chunks_exact(N) {
+            let c: [&K; N] = std::array::from_fn(|k| &group[k].0);
+            let inp: [PairInput; N] = std::array::from_fn(|k| group[k].1);
+            let packed = PackedInput::<L> {
+                normal: pack::<L, N>(inp.each_ref().map(|i| &i.normal)),
+                overlap: L::from_array(inp.map(|i| i.overlap)),
+                relative_velocity: pack::<L, N>(inp.each_ref().map(|i| &i.relative_velocity)),
+                effective_radius: L::from_array(inp.map(|i| i.effective_radius)),
+                effective_mass: L::from_array(inp.map(|i| i.effective_mass)),
+            };
+            let mut hist: [Vec3; N] = std::array::from_fn(|k| group[k].2);
+            let out = K::evaluate_packed(c, &packed, hist.each_mut(), dt);
+            let (f, t) = (unpack::<L, N>(out.force), unpack::<L, N>(out.tangential));
+            let fnt = out.normal_force.to_array();
+            for k in 0..N {
+                let mut h = group[k].2;
+                let o = group[k].0.evaluate(&group[k].1, &mut h, dt);
+                let bits = |v: Vec3| v.map(f64::to_bits);
+                assert_eq!(bits(h), bits(hist[k]), "history, contact {k}");
+                assert_eq!(bits(o.force), bits(f[k]), "force, contact {k}");
+                assert_eq!(bits(o.tangential), bits(t[k]), "tangential, contact {k}");
+                assert_eq!(o.normal_force.to_bits(), fnt[k].to_bits(), "normal force, contact {k}");
+                assert_eq!(o.sliding, out.sliding[k], "sliding, contact {k}");
+            }
+        }
+    }
+}
 
 /// The contact law of a simulation, as configured by the user.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
