@@ -45,7 +45,7 @@ pub enum DemError {
 }
 
 /// Checks that `value` is finite and inside `[lo, hi]` (with open ends where asked).
-pub(crate) fn check_range(
+pub fn check_range(
     field: &str,
     value: f64,
     lo: f64,

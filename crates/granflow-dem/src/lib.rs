@@ -33,7 +33,6 @@
 //! assert!(sim.thermo().kinetic_energy > 0.0);
 //! ```
 
-pub mod cells;
 pub mod checkpoint;
 pub mod contact;
 pub mod domain;
@@ -43,13 +42,10 @@ pub mod insertion;
 pub mod io;
 mod lanes;
 pub mod material;
-pub mod measure;
 pub mod neighbor;
 pub mod particles;
 pub mod problems;
-pub mod servo;
 pub mod sim;
-pub mod steady;
 pub mod vec3;
 pub mod wall;
 

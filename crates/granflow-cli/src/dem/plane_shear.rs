@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use granflow_dem::cells::plane_shear::{Observables, Phase, PlaneShearCell, PlaneShearConfig, Summary};
+use granflow_cells::plane_shear::{Observables, Phase, PlaneShearCell, PlaneShearConfig, Summary};
 use granflow_plot::{Figure, Legend, Marker, Panel, Series};
 
 use crate::output::{CsvTable, atomic_write, create_out_dir, read_toml, write_json};
@@ -191,12 +191,12 @@ fn plot_profiles(out: &Path, cell: &PlaneShearCell, s: &Summary) -> anyhow::Resu
     let d = s.diameter;
     let prof = cell.profiles();
     let central = cell.central_layers();
-    let pts = |f: &dyn Fn(&granflow_dem::measure::LayerProfile) -> f64| -> Vec<(f64, f64)> {
+    let pts = |f: &dyn Fn(&granflow_cells::measure::LayerProfile) -> f64| -> Vec<(f64, f64)> {
         prof.iter().map(|p| (f(p), p.z / d)).collect()
     };
     let zc: Vec<f64> = central.clone().map(|l| prof[l].z).collect();
     let uc: Vec<f64> = central.clone().map(|l| prof[l].mean_velocity_x).collect();
-    let (b, a) = granflow_dem::measure::linear_fit(&zc, &uc);
+    let (b, a) = granflow_cells::measure::linear_fit(&zc, &uc);
     let (z0, z1) = (zc[0], zc[zc.len() - 1]);
     let fit = vec![(a + b * z0, z0 / d), (a + b * z1, z1 / d)];
     let top_h = cell.records().last().map_or(f64::NAN, |r| r.obs.top_height);
@@ -304,7 +304,7 @@ fn plot_timeseries(out: &Path, cell: &PlaneShearCell, s: &Summary) -> anyhow::Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use granflow_dem::cells::plane_shear::SUMMARY_KEYS;
+    use granflow_cells::plane_shear::SUMMARY_KEYS;
 
     /// A tiny, fast cell (5d × 5d, 231 spheres, short set-up and shearing).
     fn cfg(min_shear: f64) -> String {

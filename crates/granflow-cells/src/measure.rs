@@ -25,8 +25,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::sim::Simulation;
-use crate::vec3::Vec3;
+use granflow_dem::Simulation;
+use granflow_dem::vec3::Vec3;
 
 /// A 3 × 3 tensor, row-major, Pa.
 pub type Tensor = [[f64; 3]; 3];

@@ -34,9 +34,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{DemError, check_range};
-use crate::group::GroupId;
-use crate::sim::Simulation;
+use granflow_dem::GroupId;
+use granflow_dem::Simulation;
+use granflow_dem::error::{DemError, check_range};
 
 /// Gains of the servo.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

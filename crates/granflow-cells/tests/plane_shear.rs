@@ -3,7 +3,7 @@
 //! The full thesis cases (Tables 3.2 and 4.1, ≥ 4 s of shearing each) are in
 //! `plane_shear_thesis.rs`, behind `#[ignore]`.
 
-use granflow_dem::cells::plane_shear::{
+use granflow_cells::plane_shear::{
     ControlMode, Observables, Phase, PlaneShearCell, PlaneShearConfig, SUMMARY_KEYS,
 };
 

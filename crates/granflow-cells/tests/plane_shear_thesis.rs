@@ -1,7 +1,7 @@
 //! The thesis's plane-shear cases at full length (≥ 4 s of shearing each, 1.5–3 minutes of one
 //! core per case). Run with
 //!
-//!     cargo test --release -p granflow-dem --test plane_shear_thesis -- --ignored --nocapture --test-threads 1
+//!     cargo test --release -p granflow-cells --test plane_shear_thesis -- --ignored --nocapture --test-threads 1
 //!
 //! Each case runs the shipped config of `examples/dem/` and prints the comparison with the
 //! thesis's table row; docs/plane-shear.md records the results. What is asserted:
@@ -22,7 +22,7 @@
 
 use std::path::Path;
 
-use granflow_dem::cells::plane_shear::{PlaneShearCell, PlaneShearConfig, Summary};
+use granflow_cells::plane_shear::{PlaneShearCell, PlaneShearConfig, Summary};
 
 fn config(name: &str) -> PlaneShearConfig {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dem").join(format!("{name}.toml"));

@@ -70,22 +70,22 @@ use serde::{Deserialize, Serialize};
 use granflow_rheology::kinetic::{solid_fraction, void_ratio};
 use granflow_rheology::{inertial_number, inverse_savage_number};
 
-use crate::checkpoint;
-use crate::contact::{ContactModel, HertzDamping};
-use crate::domain::Domain;
-use crate::error::{DemError, check_range};
-use crate::group::{GroupId, Motion};
-use crate::insertion::{SizeClass, random_packing};
-use crate::material::{Material, Mixing, effective_moduli};
 use crate::measure::{
     LayerProfile, LayerSums, Layers, Slab, central_fluctuations, linear_fit, measure_slab,
     sphere_solid_fraction,
 };
-use crate::particles::ParticleSpec;
-use crate::problems::app_a1_size_classes;
 use crate::servo::{ServoParams, StressServo};
-use crate::sim::{SimConfig, Simulation};
 use crate::steady::{BlockStats, DriftTest, block_average, steady_start};
+use granflow_dem::checkpoint;
+use granflow_dem::contact::{ContactModel, HertzDamping};
+use granflow_dem::domain::Domain;
+use granflow_dem::error::{DemError, check_range};
+use granflow_dem::group::{GroupId, Motion};
+use granflow_dem::insertion::{SizeClass, random_packing};
+use granflow_dem::material::{Material, Mixing, effective_moduli};
+use granflow_dem::particles::ParticleSpec;
+use granflow_dem::problems::app_a1_size_classes;
+use granflow_dem::sim::{SimConfig, Simulation};
 
 /// App. A.1's nominal particle diameter `d_` = 0.04 m, to which its radius classes belong.
 pub const APP_A1_NOMINAL_DIAMETER: f64 = 0.04;
@@ -612,7 +612,7 @@ struct Accumulator {
 
 /// Everything besides the engine that a checkpoint must restore.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-struct State {
+struct CellState {
     config: PlaneShearConfig,
     geometry: Geometry,
     bottom: GroupId,
@@ -639,7 +639,7 @@ struct State {
 pub struct PlaneShearCell {
     /// The engine (read freely; stepping goes through [`PlaneShearCell::advance`]).
     pub sim: Simulation,
-    st: State,
+    state: CellState,
 }
 
 /// Where a run stands.
@@ -879,7 +879,7 @@ impl PlaneShearCell {
         )?;
         let dmax = full.iter().map(|k| k.diameter).fold(0.0, f64::max);
         let geometry = Geometry { d, area, dmax, solids_volume, sign: config.shear.bottom_velocity.signum() };
-        let st = State {
+        let state = CellState {
             config,
             geometry,
             bottom,
@@ -900,71 +900,71 @@ impl PlaneShearCell {
             steady_found: false,
             last_check: 0,
         };
-        Ok(Self { sim, st })
+        Ok(Self { sim, state })
     }
 
     /// The config the cell was built from.
     pub fn config(&self) -> &PlaneShearConfig {
-        &self.st.config
+        &self.state.config
     }
 
     /// Current phase.
     pub fn phase(&self) -> Phase {
-        self.st.phase
+        self.state.phase
     }
 
     /// True when the steady state has been measured (or the longest time reached).
     pub fn is_finished(&self) -> bool {
-        self.st.phase == Phase::Done
+        self.state.phase == Phase::Done
     }
 
     /// All records so far (every phase after growth).
     pub fn records(&self) -> &[Record] {
-        &self.st.records
+        &self.state.records
     }
 
     /// The layers of the profile (known once the full velocity is reached).
     pub fn layers(&self) -> Option<&Layers> {
-        self.st.layers.as_ref()
+        self.state.layers.as_ref()
     }
 
     /// Largest flowing diameter d_max, m.
     pub fn max_diameter(&self) -> f64 {
-        self.st.geometry.dmax
+        self.state.geometry.dmax
     }
 
     /// Steps of one record.
     pub fn record_steps(&self) -> u64 {
-        self.st.config.measure.sample_every * self.st.config.measure.record_samples
+        self.state.config.measure.sample_every * self.state.config.measure.record_samples
     }
 
     /// Changes the run-length keys (`min_shear_time`, `min_average_time`, `max_shear_time`),
     /// e.g. to extend a finished or resumed run; a finished run whose window no longer
     /// satisfies them continues shearing.
     pub fn set_run_length(&mut self, shear: &ShearSection) -> Result<(), DemError> {
-        let mut cfg = self.st.config.clone();
+        let mut cfg = self.state.config.clone();
         cfg.shear.min_shear_time = shear.min_shear_time;
         cfg.shear.min_average_time = shear.min_average_time;
         cfg.shear.max_shear_time = shear.max_shear_time;
         cfg.validate()?;
-        let changed = cfg.shear != self.st.config.shear;
-        self.st.config = cfg;
-        if changed && self.st.phase == Phase::Done {
-            self.st.phase = Phase::Shearing;
-            self.st.steady_start = None;
-            self.st.steady_found = false;
-            self.st.last_check = 0;
+        let changed = cfg.shear != self.state.config.shear;
+        self.state.config = cfg;
+        if changed && self.state.phase == Phase::Done {
+            self.state.phase = Phase::Shearing;
+            self.state.steady_start = None;
+            self.state.steady_found = false;
+            self.state.last_check = 0;
             self.check_finished();
         }
         Ok(())
     }
 
     fn growth_total(&self) -> u64 {
-        self.st.config.procedure.growth_stages as u64 * self.st.config.procedure.growth_steps
+        self.state.config.procedure.growth_stages as u64 * self.state.config.procedure.growth_steps
     }
 
     fn ramp_total(&self) -> u64 {
-        self.st.config.shear.increments as u64 * self.st.config.shear.increment_steps
+        self.state.config.shear.increments as u64 * self.state.config.shear.increment_steps
     }
 
     /// Records at the full velocity needed for a time `t` (s).
@@ -974,31 +974,31 @@ impl PlaneShearCell {
 
     /// Where the run stands (for progress bars).
     pub fn progress(&self) -> Progress {
-        let pre = self.growth_total() + self.st.config.procedure.consolidation_steps + self.ramp_total();
-        let min_steps = self.records_for(self.st.config.shear.min_shear_time) as u64 * self.record_steps();
+        let pre = self.growth_total() + self.state.config.procedure.consolidation_steps + self.ramp_total();
+        let min_steps = self.records_for(self.state.config.shear.min_shear_time) as u64 * self.record_steps();
         let step = self.sim.step_count();
-        let est = if self.st.phase == Phase::Done {
+        let est = if self.state.phase == Phase::Done {
             step
         } else {
             (pre + min_steps).max(step + self.record_steps())
         };
-        Progress { phase: self.st.phase, step, estimated_total_steps: est, shear_time: self.shear_time() }
+        Progress { phase: self.state.phase, step, estimated_total_steps: est, shear_time: self.shear_time() }
     }
 
     /// Time since the start of shearing; before it, counted back from the planned start.
     fn shear_time(&self) -> f64 {
-        if self.st.shear_start_time.is_nan() {
-            let pre = self.growth_total() + self.st.config.procedure.consolidation_steps;
+        if self.state.shear_start_time.is_nan() {
+            let pre = self.growth_total() + self.state.config.procedure.consolidation_steps;
             self.sim.time() - pre as f64 * self.sim.time_step()
         } else {
-            self.sim.time() - self.st.shear_start_time
+            self.sim.time() - self.state.shear_start_time
         }
     }
 
     /// Advances up to `max_steps` steps (fewer when the run finishes).
     pub fn advance(&mut self, max_steps: u64) -> Result<(), DemError> {
         for _ in 0..max_steps {
-            if self.st.phase == Phase::Done {
+            if self.state.phase == Phase::Done {
                 break;
             }
             self.step_once()?;
@@ -1015,15 +1015,15 @@ impl PlaneShearCell {
     }
 
     fn set_bottom(&mut self, v: f64) -> Result<(), DemError> {
-        self.sim.set_group_velocity(self.st.bottom, [v, 0.0, 0.0], [0.0; 3])
+        self.sim.set_group_velocity(self.state.bottom, [v, 0.0, 0.0], [0.0; 3])
     }
 
     fn top_z(&self) -> f64 {
-        self.sim.groups()[self.st.top as usize].center[2]
+        self.sim.groups()[self.state.top as usize].center[2]
     }
 
     fn step_once(&mut self) -> Result<(), DemError> {
-        match self.st.phase {
+        match self.state.phase {
             Phase::Growth => self.growth_step(),
             Phase::Consolidation | Phase::Ramp | Phase::Shearing => self.controlled_step(),
             Phase::Done => Ok(()),
@@ -1031,30 +1031,30 @@ impl PlaneShearCell {
     }
 
     fn growth_step(&mut self) -> Result<(), DemError> {
-        let gs = self.st.config.procedure.growth_steps;
-        let stages = self.st.config.procedure.growth_stages as u64;
-        if self.st.phase_steps.is_multiple_of(gs) {
-            let stage = self.st.phase_steps / gs + 1;
+        let gs = self.state.config.procedure.growth_steps;
+        let stages = self.state.config.procedure.growth_stages as u64;
+        if self.state.phase_steps.is_multiple_of(gs) {
+            let stage = self.state.phase_steps / gs + 1;
             let f = 0.5 + 0.5 * stage as f64 / stages as f64;
-            for (&id, &rf) in self.st.flow_ids.iter().zip(&self.st.full_radius) {
+            for (&id, &rf) in self.state.flow_ids.iter().zip(&self.state.full_radius) {
                 let k = self.sim.index_of(id).expect("flowing sphere");
                 self.sim.set_radius(k, if stage == stages { rf } else { f * rf })?;
             }
         }
         self.sim.step()?;
-        self.st.phase_steps += 1;
-        if self.st.phase_steps.is_multiple_of(gs) {
+        self.state.phase_steps += 1;
+        if self.state.phase_steps.is_multiple_of(gs) {
             for k in 0..self.sim.particles.len() {
                 if self.sim.is_free(k) {
                     self.sim.particles.velocity[k] = [0.0; 3];
                     self.sim.particles.spin[k] = [0.0; 3];
                 }
             }
-            if self.st.phase_steps == gs * stages {
+            if self.state.phase_steps == gs * stages {
                 self.check_contained()?;
-                self.st.servo.observe(&self.sim, self.st.top);
+                self.state.servo.observe(&self.sim, self.state.top);
                 self.start_phase(Phase::Consolidation);
-                if self.st.config.procedure.consolidation_steps == 0 {
+                if self.state.config.procedure.consolidation_steps == 0 {
                     self.start_ramp();
                 }
             }
@@ -1063,7 +1063,7 @@ impl PlaneShearCell {
     }
 
     fn check_contained(&self) -> Result<(), DemError> {
-        let d = self.st.geometry.d;
+        let d = self.state.geometry.d;
         let ztop = self.top_z();
         for k in 0..self.sim.particles.len() {
             if self.sim.is_free(k) {
@@ -1080,19 +1080,19 @@ impl PlaneShearCell {
     }
 
     fn start_phase(&mut self, phase: Phase) {
-        self.st.phase = phase;
-        self.st.phase_steps = 0;
-        self.st.acc = Accumulator::default();
+        self.state.phase = phase;
+        self.state.phase_steps = 0;
+        self.state.acc = Accumulator::default();
     }
 
     fn start_ramp(&mut self) {
-        self.st.shear_start_time = self.sim.time();
-        self.st.volume_start = self.top_z();
-        if self.st.config.control.mode == ControlMode::Volume {
-            self.st.volume_target = Some(match self.st.config.control.void_ratio {
+        self.state.shear_start_time = self.sim.time();
+        self.state.volume_start = self.top_z();
+        if self.state.config.control.mode == ControlMode::Volume {
+            self.state.volume_target = Some(match self.state.config.control.void_ratio {
                 // Void_R = (A (H − d) − V_s)/V_s ⇒ H = d + V_s/(A v_s); the layer centre is H − d/2.
                 Some(e) => {
-                    let g = &self.st.geometry;
+                    let g = &self.state.geometry;
                     g.d + g.solids_volume / (g.area * solid_fraction(e)) - 0.5 * g.d
                 }
                 None => self.top_z(),
@@ -1102,8 +1102,8 @@ impl PlaneShearCell {
     }
 
     fn start_shearing(&mut self) -> Result<(), DemError> {
-        let g = self.st.geometry;
-        let ex = self.st.config.measure.exclude_layers;
+        let g = self.state.geometry;
+        let ex = self.state.config.measure.exclude_layers;
         let free = self.top_z() - 0.5 * g.d - g.d;
         let count = (free / g.dmax).floor().max(0.0) as usize;
         if count < 2 * ex + 2 {
@@ -1111,33 +1111,33 @@ impl PlaneShearCell {
                 "the sheared gap holds {count} layers of d_max; measure.exclude_layers = {ex} leaves fewer than 2 central layers for the shear rate (raise cell.height)"
             )));
         }
-        self.st.layers = Some(Layers { base: g.d, thickness: g.dmax, count, area: g.area });
+        self.state.layers = Some(Layers { base: g.d, thickness: g.dmax, count, area: g.area });
         self.start_phase(Phase::Shearing);
-        self.st.first_shear_record = self.st.records.len();
+        self.state.first_shear_record = self.state.records.len();
         Ok(())
     }
 
     fn controlled_step(&mut self) -> Result<(), DemError> {
-        let shear = self.st.config.shear;
+        let shear = self.state.config.shear;
         let v = shear.bottom_velocity;
-        let phase = self.st.phase;
+        let phase = self.state.phase;
         let bottom_v = match phase {
             Phase::Ramp => {
-                let k = self.st.phase_steps / shear.increment_steps + 1;
+                let k = self.state.phase_steps / shear.increment_steps + 1;
                 v * k as f64 / shear.increments as f64
             }
             Phase::Shearing => v,
             _ => 0.0,
         };
         self.set_bottom(bottom_v)?;
-        let top = self.st.top;
-        let servo_on = phase == Phase::Consolidation || self.st.config.control.mode == ControlMode::Stress;
+        let top = self.state.top;
+        let servo_on = phase == Phase::Consolidation || self.state.config.control.mode == ControlMode::Stress;
         if servo_on {
-            self.st.servo.before_step(&mut self.sim, top)?;
+            self.state.servo.before_step(&mut self.sim, top)?;
         } else {
-            let vz = match (phase, self.st.volume_target) {
+            let vz = match (phase, self.state.volume_target) {
                 (Phase::Ramp, Some(target)) => {
-                    (target - self.st.volume_start) / (self.ramp_total() as f64 * self.sim.time_step())
+                    (target - self.state.volume_start) / (self.ramp_total() as f64 * self.sim.time_step())
                 }
                 _ => 0.0,
             };
@@ -1145,27 +1145,29 @@ impl PlaneShearCell {
         }
         self.sim.step()?;
         if servo_on {
-            self.st.servo.after_step(&self.sim, top);
+            self.state.servo.after_step(&self.sim, top);
         } else {
-            self.st.servo.observe(&self.sim, top);
+            self.state.servo.observe(&self.sim, top);
         }
-        self.st.phase_steps += 1;
-        if self.st.phase_steps.is_multiple_of(self.st.config.measure.sample_every) {
+        self.state.phase_steps += 1;
+        if self.state.phase_steps.is_multiple_of(self.state.config.measure.sample_every) {
             self.take_sample(bottom_v);
         }
-        match self.st.phase {
-            Phase::Consolidation if self.st.phase_steps >= self.st.config.procedure.consolidation_steps => {
+        match self.state.phase {
+            Phase::Consolidation
+                if self.state.phase_steps >= self.state.config.procedure.consolidation_steps =>
+            {
                 self.start_ramp()
             }
-            Phase::Ramp if self.st.phase_steps >= self.ramp_total() => self.start_shearing()?,
+            Phase::Ramp if self.state.phase_steps >= self.ramp_total() => self.start_shearing()?,
             _ => {}
         }
         Ok(())
     }
 
     fn take_sample(&mut self, bottom_v: f64) {
-        let g = self.st.geometry;
-        let m = &self.st.config.measure;
+        let g = self.state.geometry;
+        let m = &self.state.config.measure;
         let zl = self.top_z();
         let r = 0.5 * g.d;
         let h = zl + r;
@@ -1173,8 +1175,8 @@ impl PlaneShearCell {
             Slab { lo: g.d + m.region_margin * g.dmax, hi: zl - r - m.region_margin * g.dmax, area: g.area };
         let ms = measure_slab(&self.sim, &slab);
         let st = ms.stress();
-        let ft = self.sim.group_load(self.st.top).force;
-        let fb = self.sim.group_load(self.st.bottom).force;
+        let ft = self.sim.group_load(self.state.top).force;
+        let fb = self.sim.group_load(self.state.bottom).force;
         let s = g.sign;
         let p = &self.sim.particles;
         let (mut ke, mut mass, mut mom) = (0.0, 0.0, 0.0);
@@ -1203,7 +1205,7 @@ impl PlaneShearCell {
             tau_xz: s * st[0][2],
             sigma_z_wall: ft[2] / g.area,
             sigma_z_bottom: -fb[2] / g.area,
-            sigma_z_servo: self.st.servo.measured_stress,
+            sigma_z_servo: self.state.servo.measured_stress,
             tau_xz_wall: -s * fb[0] / g.area,
             tau_xz_top: s * ft[0] / g.area,
             shear_rate_region: -s * ms.velocity_gradient,
@@ -1211,14 +1213,14 @@ impl PlaneShearCell {
             sliding_fraction: ms.sliding_fraction(),
             kinetic_energy: ke,
             flow_velocity: s * mom / mass,
-            top_velocity: self.st.servo.layer_velocity,
+            top_velocity: self.state.servo.layer_velocity,
         };
         let shear_time = self.shear_time();
-        let acc = &mut self.st.acc;
+        let acc = &mut self.state.acc;
         acc.obs.add_scaled(&obs, 1.0);
         acc.samples += 1;
-        if self.st.phase == Phase::Shearing
-            && let Some(layers) = &self.st.layers
+        if self.state.phase == Phase::Shearing
+            && let Some(layers) = &self.state.layers
         {
             if acc.layers.len() != layers.count {
                 acc.layers = vec![LayerSums::default(); layers.count];
@@ -1231,42 +1233,42 @@ impl PlaneShearCell {
             let rec = Record {
                 time: self.sim.time(),
                 shear_time,
-                phase: self.st.phase,
+                phase: self.state.phase,
                 bottom_velocity: bottom_v,
                 obs: mean,
                 layers: std::mem::take(&mut acc.layers),
             };
-            self.st.acc = Accumulator::default();
-            self.st.records.push(rec);
-            if self.st.phase == Phase::Shearing {
+            self.state.acc = Accumulator::default();
+            self.state.records.push(rec);
+            if self.state.phase == Phase::Shearing {
                 self.check_finished();
             }
         }
     }
 
     fn shear_records(&self) -> &[Record] {
-        &self.st.records[self.st.first_shear_record..]
+        &self.state.records[self.state.first_shear_record..]
     }
 
     fn max_records(&self) -> usize {
-        let s = &self.st.config.shear;
+        let s = &self.state.config.shear;
         self.records_for(s.max_shear_time.unwrap_or(4.0 * s.min_shear_time))
     }
 
     /// Ends the run when the minimum shearing time is done and a steady window is found.
     fn check_finished(&mut self) {
         let n = self.shear_records().len();
-        let s = self.st.config.shear;
+        let s = self.state.config.shear;
         let need = self.records_for(s.min_shear_time);
         if n < need {
             return;
         }
         let min_window = self.records_for(s.min_average_time);
         let interval = (min_window / 8).max(1);
-        if n < self.st.last_check + interval && n < self.max_records() {
+        if n < self.state.last_check + interval && n < self.max_records() {
             return;
         }
-        self.st.last_check = n;
+        self.state.last_check = n;
         let recs = self.shear_records();
         let col = |f: fn(&Observables) -> f64| -> Vec<f64> { recs.iter().map(|r| f(&r.obs)).collect() };
         let series = [
@@ -1277,35 +1279,35 @@ impl PlaneShearCell {
             col(|o| o.flow_velocity),
         ];
         let refs: Vec<&[f64]> = series.iter().map(|v| v.as_slice()).collect();
-        if let Some(start) = steady_start(&refs, 0, interval, min_window, &self.st.config.measure.drift) {
-            self.st.steady_start = Some(start);
-            self.st.steady_found = true;
-            self.st.phase = Phase::Done;
+        if let Some(start) = steady_start(&refs, 0, interval, min_window, &self.state.config.measure.drift) {
+            self.state.steady_start = Some(start);
+            self.state.steady_found = true;
+            self.state.phase = Phase::Done;
         } else if n >= self.max_records() {
-            self.st.steady_start = Some(n / 2);
-            self.st.steady_found = false;
-            self.st.phase = Phase::Done;
+            self.state.steady_start = Some(n / 2);
+            self.state.steady_found = false;
+            self.state.phase = Phase::Done;
         }
     }
 
     /// The averaging window: the steady records (or, before the end, the last half).
     fn window(&self) -> &[Record] {
         let recs = self.shear_records();
-        let s = self.st.steady_start.unwrap_or(recs.len() / 2).min(recs.len());
+        let s = self.state.steady_start.unwrap_or(recs.len() / 2).min(recs.len());
         &recs[s..]
     }
 
     /// Time-and-sphere averaged layer profiles over the averaging window (Eq. 3.6a–d, 3.11).
     pub fn profiles(&self) -> Vec<LayerProfile> {
-        let Some(layers) = &self.st.layers else { return Vec::new() };
+        let Some(layers) = &self.state.layers else { return Vec::new() };
         let sums = window_sums(self.window(), layers.count);
         sums.iter().enumerate().map(|(l, s)| layers.profile(l, s)).collect()
     }
 
     /// Index range of the central layers.
     pub fn central_layers(&self) -> std::ops::Range<usize> {
-        let ex = self.st.config.measure.exclude_layers;
-        let n = self.st.layers.map_or(0, |l| l.count);
+        let ex = self.state.config.measure.exclude_layers;
+        let n = self.state.layers.map_or(0, |l| l.count);
         ex.min(n)..n.saturating_sub(ex)
     }
 
@@ -1314,15 +1316,15 @@ impl PlaneShearCell {
     pub fn summary(&self) -> Result<Summary, DemError> {
         let win = self.window();
         let layers =
-            self.st.layers.ok_or_else(|| DemError::InvalidSetup("no shearing records yet".into()))?;
+            self.state.layers.ok_or_else(|| DemError::InvalidSetup("no shearing records yet".into()))?;
         if win.len() < 2 {
             return Err(DemError::InvalidSetup(format!(
                 "{} record(s) at the full velocity: too few to average",
                 win.len()
             )));
         }
-        let g = self.st.geometry;
-        let cfg = &self.st.config;
+        let g = self.state.geometry;
+        let cfg = &self.state.config;
         let central = self.central_layers();
         let zc: Vec<f64> = central.clone().map(|l| layers.center(l)).collect();
         let mut unconverged: Vec<&'static str> = Vec::new();
@@ -1416,7 +1418,7 @@ impl PlaneShearCell {
             sliding_fraction_err: sf.std_err,
             steady_state_time: ramp_time + start as f64 * rec_time,
             simulated_time: self.sim.time(),
-            steady_state_found: self.st.steady_found,
+            steady_state_found: self.state.steady_found,
             errors_converged: unconverged.is_empty(),
             unconverged_errors: unconverged.iter().map(|s| s.to_string()).collect(),
             averaging_time: win.len() as f64 * rec_time,
@@ -1453,7 +1455,7 @@ impl PlaneShearCell {
             bottom_velocity: cfg.shear.bottom_velocity,
             time_step: self.sim.time_step(),
             steps: self.sim.step_count(),
-            particles: self.st.flow_ids.len(),
+            particles: self.state.flow_ids.len(),
             layers: layers.count,
         })
     }
@@ -1462,16 +1464,16 @@ impl PlaneShearCell {
     /// an opaque caller blob.
     pub fn to_checkpoint(&self, extra: &[u8]) -> Result<Vec<u8>, DemError> {
         let blob =
-            postcard::to_allocvec(&(&self.st, extra)).map_err(|e| DemError::Checkpoint(e.to_string()))?;
+            postcard::to_allocvec(&(&self.state, extra)).map_err(|e| DemError::Checkpoint(e.to_string()))?;
         checkpoint::to_bytes(&self.sim, &blob)
     }
 
     /// Restores a cell (and the caller blob) from [`PlaneShearCell::to_checkpoint`] bytes.
     pub fn from_checkpoint(bytes: &[u8]) -> Result<(Self, Vec<u8>), DemError> {
         let (sim, blob) = checkpoint::from_bytes(bytes)?;
-        let (st, extra): (State, Vec<u8>) = postcard::from_bytes(&blob)
+        let (state, extra): (CellState, Vec<u8>) = postcard::from_bytes(&blob)
             .map_err(|e| DemError::Checkpoint(format!("plane-shear state: {e}")))?;
-        Ok((Self { sim, st }, extra))
+        Ok((Self { sim, state }, extra))
     }
 }
 

@@ -1,0 +1,20 @@
+//! Numerical experiments on the granflow DEM engine (`granflow-dem`): the thesis's shear cells
+//! (Ch. 3) and what every cell shares — stress control by a servo, measurements over slabs and
+//! layers, and steady-state statistics.
+//!
+//! The engine knows nothing of experiments; this crate knows nothing of files: it builds,
+//! drives and measures a [`granflow_dem::Simulation`], and returns summaries and records that
+//! the command-line tool and the Python package write out.
+//!
+//! # Module map
+//! | module | job |
+//! |---|---|
+//! | [`plane_shear`] | the plane-shear cell of thesis Sec. 3.2 (App. A.1, A.3) |
+//! | [`servo`] | stress control by the servo law of thesis Eq. 3.4 |
+//! | [`measure`] | slab stress (contact + kinetic, Eq. 3.5), layer profiles (Eq. 3.6, 3.11), coordination, sliding |
+//! | [`steady`] | block averaging (Flyvbjerg–Petersen), steady-state detection |
+
+pub mod measure;
+pub mod plane_shear;
+pub mod servo;
+pub mod steady;
