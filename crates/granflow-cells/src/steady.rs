@@ -24,6 +24,106 @@
 
 use serde::{Deserialize, Serialize};
 
+/// An averaged quantity: the estimator's value over the steady window and its standard error
+/// (same unit). Summaries write it as two JSON keys, `x` and `x_err`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// The estimate.
+    pub value: f64,
+    /// Its standard error (Flyvbjerg–Petersen blocking, see the module documentation).
+    pub std_err: f64,
+}
+
+impl Estimate {
+    /// An estimate from its value and standard error.
+    pub fn new(value: f64, std_err: f64) -> Self {
+        Self { value, std_err }
+    }
+}
+
+impl From<BlockStats> for Estimate {
+    fn from(b: BlockStats) -> Self {
+        Self { value: b.mean, std_err: b.std_err }
+    }
+}
+
+/// Declares a summary struct whose averaged fields are [`Estimate`]s, and its flat serde
+/// shape, in which each estimate `x with x_err` is the two keys `x` and `x_err` in the order
+/// of declaration (so a summary file keeps one flat table that pandas or `jq` read directly).
+///
+/// ```text
+/// summary_struct! {
+///     /// Docs.
+///     #[derive(Clone, Debug, PartialEq)]
+///     pub struct Summary / SummaryJson {
+///         /// An averaged quantity.
+///         void_ratio with void_ratio_err,
+///         /// A plain value.
+///         steps: u64,
+///     }
+/// }
+/// ```
+macro_rules! summary_struct {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident / $flat:ident { $($body:tt)* }
+    ) => {
+        $crate::steady::summary_struct!(@munch [$(#[$meta])*] $name $flat src flat [] [] [] [] $($body)*);
+    };
+    (@munch $meta:tt $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*]
+        $(#[doc = $doc:literal])* $field:ident with $err:ident, $($rest:tt)*) => {
+        $crate::steady::summary_struct!(@munch $meta $name $flat $s $f
+            [$($typed)* $(#[doc = $doc])* pub $field: $crate::steady::Estimate,]
+            [$($flatf)* $field: f64, $err: f64,]
+            [$($to)* $field: $s.$field.value, $err: $s.$field.std_err,]
+            [$($from)* $field: $crate::steady::Estimate { value: $f.$field, std_err: $f.$err },]
+            $($rest)*);
+    };
+    (@munch $meta:tt $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*]
+        $(#[doc = $doc:literal])* $field:ident: $ty:ty, $($rest:tt)*) => {
+        $crate::steady::summary_struct!(@munch $meta $name $flat $s $f
+            [$($typed)* $(#[doc = $doc])* pub $field: $ty,]
+            [$($flatf)* $field: $ty,]
+            [$($to)* $field: $s.$field.clone(),]
+            [$($from)* $field: $f.$field,]
+            $($rest)*);
+    };
+    (@munch [$($meta:tt)*] $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*]) => {
+        $($meta)*
+        pub struct $name { $($typed)* }
+
+        impl serde::Serialize for $name {
+            fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+                serde::Serialize::serialize(&$flat::from(self), serializer)
+            }
+        }
+
+        impl<'de> serde::Deserialize<'de> for $name {
+            fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+                <$flat as serde::Deserialize>::deserialize(deserializer).map(Self::from)
+            }
+        }
+
+        #[doc = concat!("The flat serde shape of [`", stringify!($name), "`].")]
+        #[derive(serde::Serialize, serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct $flat { $($flatf)* }
+
+        impl From<&$name> for $flat {
+            fn from($s: &$name) -> Self {
+                Self { $($to)* }
+            }
+        }
+
+        impl From<$flat> for $name {
+            fn from($f: $flat) -> Self {
+                Self { $($from)* }
+            }
+        }
+    };
+}
+pub(crate) use summary_struct;
+
 /// Fewest blocks a level may have to be used as a fallback error estimate.
 pub const MIN_BLOCKS: usize = 8;
 

@@ -61,18 +61,18 @@ fn bagnold_similarity_is_exact_for_a_power_of_four_size_ratio() {
     }
     // The summaries' dimensionless numbers agree exactly too.
     for (name, u, v) in [
-        ("void_ratio", sa.void_ratio, sb.void_ratio),
-        ("sigma_z", sa.sigma_z, sb.sigma_z),
-        ("mu", sa.mu, sb.mu),
-        ("shear_velocity", sa.shear_velocity, sb.shear_velocity),
-        ("inverse_savage", sa.inverse_savage, sb.inverse_savage),
-        ("inertial_number", sa.inertial_number, sb.inertial_number),
-        ("granular_temperature", sa.granular_temperature, sb.granular_temperature),
-        ("coordination_number", sa.coordination_number, sb.coordination_number),
+        ("void_ratio", sa.void_ratio.value, sb.void_ratio.value),
+        ("sigma_z", sa.sigma_z.value, sb.sigma_z.value),
+        ("mu", sa.mu.value, sb.mu.value),
+        ("shear_velocity", sa.shear_velocity.value, sb.shear_velocity.value),
+        ("inverse_savage", sa.inverse_savage.value, sb.inverse_savage.value),
+        ("inertial_number", sa.inertial_number.value, sb.inertial_number.value),
+        ("granular_temperature", sa.granular_temperature.value, sb.granular_temperature.value),
+        ("coordination_number", sa.coordination_number.value, sb.coordination_number.value),
     ] {
         assert!(u == v, "{name}: {u} vs {v}");
     }
-    assert!(sa.shear_rate / lambda == sb.shear_rate);
+    assert!(sa.shear_rate.value / lambda == sb.shear_rate.value);
 }
 
 /// A checkpoint restores the cell (engine, servo, records, accumulators) bit for bit.
@@ -109,8 +109,8 @@ fn volume_control_holds_the_prescribed_void_ratio() {
         // reached to round-off (relative 1e-12 of the height).
         assert!((r.obs.void_ratio_cell - 0.9).abs() < 1e-9, "{}", r.obs.void_ratio_cell);
     }
-    assert!((s.void_ratio_cell - 0.9).abs() < 1e-9);
-    assert_eq!(s.void_ratio_cell_err, s.void_ratio_cell_err.abs());
+    assert!((s.void_ratio_cell.value - 0.9).abs() < 1e-9);
+    assert_eq!(s.void_ratio_cell.std_err, s.void_ratio_cell.std_err.abs());
 }
 
 /// Every measured quantity comes out finite, in range and with an error.
@@ -126,16 +126,16 @@ fn summary_is_complete_and_in_range() {
         let e = m[&format!("{key}_err")].as_f64().unwrap_or(f64::NAN);
         assert!(x.is_finite() && e.is_finite() && e >= 0.0, "{key} = {x} ± {e}");
     }
-    assert!(s.void_ratio > 0.3 && s.void_ratio < 3.0);
-    assert!(s.mu > 0.0 && s.mu < 1.0);
-    assert!(s.shear_rate > 0.0);
-    assert!((0.0..=1.0).contains(&s.sliding_fraction));
+    assert!(s.void_ratio.value > 0.3 && s.void_ratio.value < 3.0);
+    assert!(s.mu.value > 0.0 && s.mu.value < 1.0);
+    assert!(s.shear_rate.value > 0.0);
+    assert!((0.0..=1.0).contains(&s.sliding_fraction.value));
     assert!(s.steady_state_time >= 0.0 && s.simulated_time > s.shearing_time);
     // γ̇d and the dimensionless groups follow their definitions (Eq. 3.8).
-    assert!((s.shear_velocity - s.shear_rate * 0.04).abs() < 1e-12 * s.shear_velocity);
-    let sa = s.sigma_z / (1095.0 * s.shear_velocity * s.shear_velocity);
-    assert!((s.inverse_savage / sa - 1.0).abs() < 1e-12);
-    assert!((s.inertial_number - sa.powf(-0.5)).abs() < 1e-12);
+    assert!((s.shear_velocity.value - s.shear_rate.value * 0.04).abs() < 1e-12 * s.shear_velocity.value);
+    let sa = s.sigma_z.value / (1095.0 * s.shear_velocity.value * s.shear_velocity.value);
+    assert!((s.inverse_savage.value / sa - 1.0).abs() < 1e-12);
+    assert!((s.inertial_number.value - sa.powf(-0.5)).abs() < 1e-12);
 }
 
 /// Dense (quasi-static) flow at σz = 100 kPa, where the stress is carried by enduring contacts
@@ -147,14 +147,19 @@ fn summary_is_complete_and_in_range() {
 fn servo_and_region_stress_agree_in_dense_flow() {
     let mut cell = PlaneShearCell::new(small(0.04, 1e5, 1.0, 0.3)).expect("cell");
     let s = cell.run_to_end().expect("run");
-    let servo = s.sigma_z_wall / 1e5 - 1.0;
-    let region = s.sigma_z / s.sigma_z_wall - 1.0;
-    let bottom = s.sigma_z_bottom / s.sigma_z_wall - 1.0;
-    assert!(servo.abs() < 0.015, "top layer {:.1} Pa", s.sigma_z_wall);
-    assert!(region.abs() < 0.03, "region {:.1} Pa vs wall {:.1} Pa", s.sigma_z, s.sigma_z_wall);
-    assert!(bottom.abs() < 0.03, "bottom {:.1} Pa vs top {:.1} Pa", s.sigma_z_bottom, s.sigma_z_wall);
+    let servo = s.sigma_z_wall.value / 1e5 - 1.0;
+    let region = s.sigma_z.value / s.sigma_z_wall.value - 1.0;
+    let bottom = s.sigma_z_bottom.value / s.sigma_z_wall.value - 1.0;
+    assert!(servo.abs() < 0.015, "top layer {:.1} Pa", s.sigma_z_wall.value);
+    assert!(region.abs() < 0.03, "region {:.1} Pa vs wall {:.1} Pa", s.sigma_z.value, s.sigma_z_wall.value);
+    assert!(
+        bottom.abs() < 0.03,
+        "bottom {:.1} Pa vs top {:.1} Pa",
+        s.sigma_z_bottom.value,
+        s.sigma_z_wall.value
+    );
     // Shear stress: the bottom layer's drag equals the region's τxz (x-momentum balance).
-    let tau = s.tau_xz / s.tau_xz_wall - 1.0;
-    assert!(tau.abs() < 0.03, "tau region {:.1} vs wall {:.1}", s.tau_xz, s.tau_xz_wall);
-    assert!(s.mu > 0.2 && s.mu < 0.5, "mu = {}", s.mu);
+    let tau = s.tau_xz.value / s.tau_xz_wall.value - 1.0;
+    assert!(tau.abs() < 0.03, "tau region {:.1} vs wall {:.1}", s.tau_xz.value, s.tau_xz_wall.value);
+    assert!(s.mu.value > 0.2 && s.mu.value < 0.5, "mu = {}", s.mu.value);
 }

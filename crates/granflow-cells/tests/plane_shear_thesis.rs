@@ -10,10 +10,19 @@
 //!   measurement region's σz (contact + kinetic, Eq. 3.5) agrees with it within 3 % — the
 //!   thesis's own figures (Sec. 3.2.3);
 //! - the shear rate is within 3 % of the thesis's: the bottom velocities were chosen from
-//!   earlier runs to give the thesis's shear rate (docs/plane-shear.md), so this checks that the
-//!   configs still produce their state, not the physics;
+//!   earlier runs to give the thesis's shear rate (the thesis gives no wall velocity;
+//!   docs/plane-shear.md), so this checks that the configs still produce their state;
+//! - the inverse Savage number Sa⁻¹ = σz/(ρ (γ̇d)²) (Eq. 3.8) of the thesis's table row within
+//!   3 combined standard errors, the thesis's own error taken equal to granflow's (the thesis
+//!   quotes none; its averaging window, ≥ 4 s of steady shearing in Sec. 3.2.3, is as long as
+//!   granflow's, so its noise is of the same size): |Sa⁻¹ − Sa⁻¹_thesis| < 3 √2 SE. With σz
+//!   prescribed and γ̇ matched, this tests that the steady state at that γ̇ carries the thesis's
+//!   σz in the measurement region (σz = Sa⁻¹ ρ (γ̇d)²), i.e. the stress–shear-rate relation;
 //! - quasi-static: μ within 0.02 of the thesis's critical-state μcs = 0.34 and e within 0.03 of
-//!   its critical state line e_cs = 0.85 − 0.027 log10 σz (Tables 6.1, 6.3; Eq. 6.3a);
+//!   its critical state line e_cs = 0.85 − 0.027 log10 σz (Tables 6.1, 6.3; Eq. 6.3a). The
+//!   thesis quotes no uncertainty for its fitted line; μcs = 0.34 and Γ = 0.85 are printed to
+//!   two decimals (±0.005), and the bands are four (μ) and six (e) times that rounding, an
+//!   allowance for the scatter of the points it was fitted to, which the thesis does not give;
 //! - Bagnold scaling: d = 1 mm and d = 40 mm at the same dimensionless state give the same
 //!   void ratio, Sa⁻¹ and μ within three combined standard errors.
 //!
@@ -46,77 +55,92 @@ fn run(cfg: PlaneShearConfig) -> Summary {
 fn report(name: &str, s: &Summary, thesis: (f64, f64, f64)) {
     eprintln!(
         "{name}: e = {:.4} ± {:.4} (sphere {:.4}, cell {:.4}; thesis {}), shear rate = {:.3} ± {:.3} 1/s (thesis {}), Sa^-1 = {:.3} ± {:.3} (thesis {}), mu = {:.4} ± {:.4}, T = {:.4e} m2/s2, CN = {:.3}, SF = {:.3}",
-        s.void_ratio,
-        s.void_ratio_err,
-        s.void_ratio_sphere,
-        s.void_ratio_cell,
+        s.void_ratio.value,
+        s.void_ratio.std_err,
+        s.void_ratio_sphere.value,
+        s.void_ratio_cell.value,
         thesis.0,
-        s.shear_rate,
-        s.shear_rate_err,
+        s.shear_rate.value,
+        s.shear_rate.std_err,
         thesis.1,
-        s.inverse_savage,
-        s.inverse_savage_err,
+        s.inverse_savage.value,
+        s.inverse_savage.std_err,
         thesis.2,
-        s.mu,
-        s.mu_err,
-        s.granular_temperature,
-        s.coordination_number,
-        s.sliding_fraction
+        s.mu.value,
+        s.mu.std_err,
+        s.granular_temperature.value,
+        s.coordination_number.value,
+        s.sliding_fraction.value
     );
     eprintln!(
         "  sigma_z applied {} Pa, top layer {:.1} ± {:.1}, bottom {:.1} ± {:.1}, region {:.1} ± {:.1} (kinetic {:.1})",
         s.sigma_z_applied,
-        s.sigma_z_wall,
-        s.sigma_z_wall_err,
-        s.sigma_z_bottom,
-        s.sigma_z_bottom_err,
-        s.sigma_z,
-        s.sigma_z_err,
-        s.sigma_z_kinetic
+        s.sigma_z_wall.value,
+        s.sigma_z_wall.std_err,
+        s.sigma_z_bottom.value,
+        s.sigma_z_bottom.std_err,
+        s.sigma_z.value,
+        s.sigma_z.std_err,
+        s.sigma_z_kinetic.value
     );
 }
 
-/// The thesis's consistency figures (Sec. 3.2.3) and the state the config was set up for.
-fn check(s: &Summary, shear_rate: f64) {
+/// The thesis's consistency figures (Sec. 3.2.3), the state the config was set up for, and the
+/// thesis's Sa⁻¹ (`thesis` = (e, γ̇, Sa⁻¹) of the table row).
+fn check(s: &Summary, thesis: (f64, f64, f64)) {
+    let (_, shear_rate, inverse_savage) = thesis;
     assert!(s.steady_state_found, "no steady state");
-    let servo = s.sigma_z_wall / s.sigma_z_applied - 1.0;
+    let servo = s.sigma_z_wall.value / s.sigma_z_applied - 1.0;
     assert!(servo.abs() < 0.015, "servo: top-layer sigma_z off by {:.2} %", 100.0 * servo);
-    let region = s.sigma_z / s.sigma_z_wall - 1.0;
+    let region = s.sigma_z.value / s.sigma_z_wall.value - 1.0;
     assert!(region.abs() < 0.03, "region vs wall sigma_z: {:.2} %", 100.0 * region);
-    let rate = s.shear_rate / shear_rate - 1.0;
-    assert!(rate.abs() < 0.03, "shear rate {:.3} vs {shear_rate}: {:.2} %", s.shear_rate, 100.0 * rate);
+    let rate = s.shear_rate.value / shear_rate - 1.0;
+    assert!(rate.abs() < 0.03, "shear rate {:.3} vs {shear_rate}: {:.2} %", s.shear_rate.value, 100.0 * rate);
+    let band = 3.0 * std::f64::consts::SQRT_2 * s.inverse_savage.std_err;
+    let off = s.inverse_savage.value - inverse_savage;
+    eprintln!("  Sa^-1 off the thesis by {off:.3} ({:.2} standard errors)", off / s.inverse_savage.std_err);
+    assert!(
+        off.abs() < band,
+        "Sa^-1 = {} ± {} vs thesis {inverse_savage}: off by more than 3 sqrt(2) SE = {band}",
+        s.inverse_savage.value,
+        s.inverse_savage.std_err
+    );
 }
 
 #[test]
 #[ignore = "full thesis case, ~2 minutes"]
 fn table_3_2_case_c() {
     let s = run(config("table-3.2-C"));
-    report("Table 3.2 C", &s, (0.999, 9.537, 6.175));
-    check(&s, 9.537);
+    let thesis = (0.999, 9.537, 6.175);
+    report("Table 3.2 C", &s, thesis);
+    check(&s, thesis);
 }
 
 #[test]
 #[ignore = "full thesis case, ~2 minutes"]
 fn table_3_2_case_b() {
     let s = run(config("table-3.2-B"));
-    report("Table 3.2 B", &s, (0.999, 380.1, 6.008));
-    check(&s, 380.1);
+    let thesis = (0.999, 380.1, 6.008);
+    report("Table 3.2 B", &s, thesis);
+    check(&s, thesis);
 }
 
 #[test]
 #[ignore = "full thesis case, ~3 minutes"]
 fn table_4_1_case_e() {
     let s = run(config("table-4.1-E"));
-    report("Table 4.1 E", &s, (0.985, 49.52, 5.797));
-    check(&s, 49.52);
+    let thesis = (0.985, 49.52, 5.797);
+    report("Table 4.1 E", &s, thesis);
+    check(&s, thesis);
 }
 
 #[test]
 #[ignore = "full thesis case, ~3 minutes"]
 fn table_4_1_case_f() {
     let s = run(config("table-4.1-F"));
-    report("Table 4.1 F", &s, (0.988, 31.97, 5.795));
-    check(&s, 31.97);
+    let thesis = (0.988, 31.97, 5.795);
+    report("Table 4.1 F", &s, thesis);
+    check(&s, thesis);
 }
 
 #[test]
@@ -125,17 +149,23 @@ fn quasi_static_friction_is_the_critical_state_friction() {
     let s = run(config("quasi-static"));
     report("quasi-static", &s, (f64::NAN, f64::NAN, f64::NAN));
     assert!(s.steady_state_found);
-    assert!((s.sigma_z_wall / s.sigma_z_applied - 1.0).abs() < 0.015);
-    assert!((s.sigma_z / s.sigma_z_wall - 1.0).abs() < 0.03);
-    assert!(s.inertial_number < 0.02, "I = {}: not quasi-static", s.inertial_number);
+    assert!((s.sigma_z_wall.value / s.sigma_z_applied - 1.0).abs() < 0.015);
+    assert!((s.sigma_z.value / s.sigma_z_wall.value - 1.0).abs() < 0.03);
+    assert!(s.inertial_number.value < 0.02, "I = {}: not quasi-static", s.inertial_number.value);
     // The thesis's critical state line of the polystyrene beads, fitted to its simulations
     // (Tables 6.1 and 6.3: Γ = 0.85, λ = 0.027, μcs = 0.34): μ within 0.02 of μcs and e within
     // 0.03 of e_cs(σz) = Γ − λ log10 σz (Eq. 6.3a; 0.715 at 100 kPa).
     let csl = granflow_rheology::presets::preset("table-6.3").expect("preset").critical_state;
-    assert!((s.mu - csl.friction).abs() < 0.02, "mu = {} ± {} vs {}", s.mu, s.mu_err, csl.friction);
-    let ecs = csl.critical_void_ratio(s.sigma_z).expect("e_cs");
+    assert!(
+        (s.mu.value - csl.friction).abs() < 0.02,
+        "mu = {} ± {} vs {}",
+        s.mu.value,
+        s.mu.std_err,
+        csl.friction
+    );
+    let ecs = csl.critical_void_ratio(s.sigma_z.value).expect("e_cs");
     eprintln!("  e_cs(sigma_z) = {ecs:.4} (Eq. 6.3a, Table 6.3)");
-    assert!((s.void_ratio - ecs).abs() < 0.03, "e = {} vs e_cs = {ecs}", s.void_ratio);
+    assert!((s.void_ratio.value - ecs).abs() < 0.03, "e = {} vs e_cs = {ecs}", s.void_ratio.value);
 }
 
 /// Case C at d = 40 mm and the same experiment at d = 1 mm (all times / 40): the same
@@ -156,21 +186,27 @@ fn bagnold_scaling_1mm_vs_40mm() {
     report("d = 40 mm", &sc, (0.999, 9.537, 6.175));
     report("d = 1 mm", &sb, (0.999, 380.1, 6.008));
     for (name, x, ex, y, ey) in [
-        ("void_ratio", sc.void_ratio, sc.void_ratio_err, sb.void_ratio, sb.void_ratio_err),
+        (
+            "void_ratio",
+            sc.void_ratio.value,
+            sc.void_ratio.std_err,
+            sb.void_ratio.value,
+            sb.void_ratio.std_err,
+        ),
         (
             "inverse_savage",
-            sc.inverse_savage,
-            sc.inverse_savage_err,
-            sb.inverse_savage,
-            sb.inverse_savage_err,
+            sc.inverse_savage.value,
+            sc.inverse_savage.std_err,
+            sb.inverse_savage.value,
+            sb.inverse_savage.std_err,
         ),
-        ("mu", sc.mu, sc.mu_err, sb.mu, sb.mu_err),
+        ("mu", sc.mu.value, sc.mu.std_err, sb.mu.value, sb.mu.std_err),
         (
             "shear_velocity",
-            sc.shear_velocity,
-            sc.shear_velocity_err,
-            sb.shear_velocity,
-            sb.shear_velocity_err,
+            sc.shear_velocity.value,
+            sc.shear_velocity.std_err,
+            sb.shear_velocity.value,
+            sb.shear_velocity.std_err,
         ),
     ] {
         let z = (x - y).abs() / (ex * ex + ey * ey).sqrt();

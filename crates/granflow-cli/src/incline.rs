@@ -16,15 +16,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use granflow_incline::{
-    Boundary, FlowModel, Geometry, GuessProfile, InclineProblem, Profile, SolveResult, SolverOptions, solve,
-};
+use granflow_incline::{GuessProfile, InclineConfig, Profile, SolveResult, solve};
 use granflow_plot::{Figure, Marker, Panel, Series};
-use granflow_rheology::presets::{PRESET_NAMES, preset};
-use granflow_rheology::{ModelKind, MuI};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use crate::output::{CsvTable, cell, create_out_dir, read_toml, write_json};
+use crate::output::{CsvTable, cell, create_out_dir, write_json};
+use crate::settings::{SetArgs, read_config};
 
 /// Flags of `granflow incline`.
 #[derive(Debug, clap::Args)]
@@ -39,150 +36,14 @@ pub struct Args {
     /// `v_s`, `u_hat`, `T_hat`, `F1` (dimensionless as in profile.csv; empty cells are skipped).
     #[arg(long)]
     pub compare: Option<PathBuf>,
+    /// `--set KEY=VALUE` overrides of config keys (e.g. `--set geometry.angle_deg=24`,
+    /// `--set rheology.params.beta1.m2=300`).
+    #[command(flatten)]
+    pub set: SetArgs,
 }
 
-/// The config file.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Config {
-    /// The model and its parameters.
-    pub rheology: RheologyConfig,
-    /// Layer and material.
-    pub geometry: GeometryConfig,
-    /// Base (ignored by μ(I), whose base is no-slip).
-    pub boundary: Option<BoundaryConfig>,
-    /// Solver settings.
-    #[serde(default)]
-    pub solver: SolverConfig,
-}
-
-/// `[rheology]`: a model, a named parameter set and overrides of single parameters.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RheologyConfig {
-    /// `stress-coefficient`, `savage1982`, `louge2003` or `mu-i`.
-    pub model: ModelKind,
-    /// A parameter set of granflow-rheology (`table-6.4`, `table-6.5`, `table-6.6`, …, `jop-2006`).
-    pub preset: String,
-    /// Single parameters replacing the preset's.
-    #[serde(default)]
-    pub overrides: Overrides,
-}
-
-/// `[rheology.overrides]`: every key optional; units as documented in docs/incline.md.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Overrides {
-    /// v_s^m.
-    pub max_solid_fraction: Option<f64>,
-    /// ε (particle–particle).
-    pub restitution: Option<f64>,
-    /// Γ of the CSL.
-    pub gamma: Option<f64>,
-    /// λ of the CSL.
-    pub lambda: Option<f64>,
-    /// φ_cs in degrees (μ_cs = tan φ_cs).
-    pub friction_angle_deg: Option<f64>,
-    /// e*.
-    pub random_loose_void_ratio: Option<f64>,
-    /// I*_cs.
-    pub quasi_static_inertial_number: Option<f64>,
-    /// m1…m5 of Eq. 6.15.
-    pub m1: Option<f64>,
-    /// m2.
-    pub m2: Option<f64>,
-    /// m3.
-    pub m3: Option<f64>,
-    /// m4.
-    pub m4: Option<f64>,
-    /// m5.
-    pub m5: Option<f64>,
-    /// μ(I): μ_s.
-    pub mu_static: Option<f64>,
-    /// μ(I): μ_2.
-    pub mu_limit: Option<f64>,
-    /// μ(I): I_0.
-    pub mu_reference_inertial_number: Option<f64>,
-    /// μ(I): φ_max of the dilatancy law.
-    pub mu_max_solid_fraction: Option<f64>,
-    /// μ(I): φ_min of the dilatancy law.
-    pub mu_min_solid_fraction: Option<f64>,
-}
-
-/// `[geometry]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GeometryConfig {
-    /// θ in degrees, (0, 90).
-    pub angle_deg: f64,
-    /// h = H/d between the first and last node, > 0.
-    pub depth_ratio: f64,
-    /// N ≥ 5.
-    pub nodes: usize,
-    /// d in m.
-    pub diameter: f64,
-    /// ρ in kg/m³.
-    pub density: f64,
-    /// g in m/s² (default 9.81).
-    #[serde(default = "default_gravity")]
-    pub gravity: f64,
-}
-
-fn default_gravity() -> f64 {
-    9.81
-}
-
-/// `[boundary]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BoundaryConfig {
-    /// φ in [0, 1].
-    pub specularity: f64,
-    /// ε_w in (0, 1].
-    pub wall_restitution: f64,
-    /// δ in degrees, [0, 90).
-    pub wall_friction_angle_deg: f64,
-}
-
-/// `[solver]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SolverConfig {
-    /// R1 tolerance on max |E| (default 1e-10).
-    #[serde(default = "default_tolerance")]
-    pub tolerance: f64,
-    /// Newton iterations per solve (default 100).
-    #[serde(default = "default_max_iterations")]
-    pub max_iterations: usize,
-    /// Continuation when the direct solve fails (default true).
-    #[serde(default = "default_true")]
-    pub continuation: bool,
-    /// Initial guess CSV (columns Z, v_s, u_hat, T_hat, as in profile.csv), relative to the config.
-    pub initial_guess: Option<PathBuf>,
-}
-
-fn default_tolerance() -> f64 {
-    SolverOptions::default().tolerance
-}
-fn default_max_iterations() -> usize {
-    SolverOptions::default().max_iterations
-}
-fn default_true() -> bool {
-    true
-}
-
-impl Default for SolverConfig {
-    fn default() -> Self {
-        Self {
-            tolerance: default_tolerance(),
-            max_iterations: default_max_iterations(),
-            continuation: true,
-            initial_guess: None,
-        }
-    }
-}
-
-/// Header of profile.csv: the dimensionless columns the issue fixes, then SI columns.
+/// Header of profile.csv: Z, v_s, û, T̂ (dimensionless, Eq. 6.22j), F1, β1–β3 and the regime, then
+/// SI columns (docs/incline.md, "Outputs").
 pub const PROFILE_HEADER: [&str; 20] = [
     "Z",
     "v_s",
@@ -205,115 +66,6 @@ pub const PROFILE_HEADER: [&str; 20] = [
     "energy_flux_W_per_m2",
     "inertial_number",
 ];
-
-impl Config {
-    /// The problem and solver options this config describes; errors name the key.
-    pub fn problem(&self) -> anyhow::Result<(InclineProblem, SolverOptions)> {
-        let r = &self.rheology;
-        let mut set = preset(&r.preset).with_context(|| {
-            format!(
-                "rheology.preset: unknown preset `{}`; valid presets: {}",
-                r.preset,
-                PRESET_NAMES.join(", ")
-            )
-        })?;
-        let o = &r.overrides;
-        if let Some(x) = o.max_solid_fraction {
-            set.max_solid_fraction = x;
-        }
-        if let Some(x) = o.restitution {
-            set.restitution = Some(x);
-        }
-        if let Some(x) = o.gamma {
-            set.critical_state.gamma = x;
-        }
-        if let Some(x) = o.lambda {
-            set.critical_state.lambda = x;
-        }
-        if let Some(x) = o.friction_angle_deg {
-            if !(0.0..90.0).contains(&x) {
-                bail!(
-                    "rheology.overrides.friction_angle_deg = {x} is outside its valid range [0, 90) degrees"
-                );
-            }
-            set.critical_state.friction = x.to_radians().tan();
-        }
-        if let Some(x) = o.random_loose_void_ratio {
-            set.random_loose_void_ratio = Some(x);
-        }
-        if let Some(x) = o.quasi_static_inertial_number {
-            set.quasi_static_inertial_number = Some(x);
-        }
-        let ms = [o.m1, o.m2, o.m3, o.m4, o.m5];
-        if ms.iter().any(Option::is_some) {
-            let mut b = set.beta1.context("rheology.overrides.m1…m5: the preset has no β1 constants")?;
-            for (slot, val) in [&mut b.m1, &mut b.m2, &mut b.m3, &mut b.m4, &mut b.m5].into_iter().zip(ms) {
-                if let Some(v) = val {
-                    *slot = v;
-                }
-            }
-            set.beta1 = Some(b);
-        }
-        let mu = [
-            o.mu_static,
-            o.mu_limit,
-            o.mu_reference_inertial_number,
-            o.mu_max_solid_fraction,
-            o.mu_min_solid_fraction,
-        ];
-        if mu.iter().any(Option::is_some) {
-            let mut m = set.mu_i.unwrap_or(MuI::JOP_2006);
-            for (slot, val) in [
-                &mut m.static_friction,
-                &mut m.limit_friction,
-                &mut m.reference_inertial_number,
-                &mut m.max_solid_fraction,
-                &mut m.min_solid_fraction,
-            ]
-            .into_iter()
-            .zip(mu)
-            {
-                if let Some(v) = val {
-                    *slot = v;
-                }
-            }
-            set.mu_i = Some(m);
-        }
-        let rheology = set.build(r.model).map_err(|e| anyhow::anyhow!("rheology: {e}"))?;
-        let model = FlowModel::try_from(rheology).map_err(|e| anyhow::anyhow!("rheology.model: {e}"))?;
-        let g = &self.geometry;
-        let boundary = match (&self.boundary, model.has_temperature()) {
-            (Some(b), _) => Boundary {
-                specularity: b.specularity,
-                wall_restitution: b.wall_restitution,
-                wall_friction_angle: b.wall_friction_angle_deg.to_radians(),
-            },
-            (None, false) => Boundary { specularity: 0.0, wall_restitution: 1.0, wall_friction_angle: 0.0 },
-            (None, true) => bail!("[boundary] is required for model `{}`", model.name()),
-        };
-        let problem = InclineProblem {
-            model,
-            geometry: Geometry {
-                inclination: g.angle_deg.to_radians(),
-                depth_ratio: g.depth_ratio,
-                nodes: g.nodes,
-                diameter: g.diameter,
-                density: g.density,
-                gravity: g.gravity,
-            },
-            boundary,
-        };
-        problem.validate()?;
-        let s = &self.solver;
-        let options = SolverOptions {
-            tolerance: s.tolerance,
-            max_iterations: s.max_iterations,
-            continuation: s.continuation,
-            ..SolverOptions::default()
-        };
-        Ok((problem, options))
-    }
-}
 
 /// summary.json.
 #[derive(Debug, Serialize)]
@@ -490,7 +242,7 @@ fn plot(
 
 /// Runs `granflow incline`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let config: Config = read_toml(&args.config)?;
+    let config: InclineConfig = read_config(&args.config, &args.set.set)?;
     let (problem, options) = config.problem().with_context(|| format!("{}", args.config.display()))?;
     let compare = match &args.compare {
         Some(p) => Some(read_columns(p, &["Z", "v_s", "u_hat", "T_hat", "F1"])?),
@@ -602,7 +354,7 @@ mod tests {
         let dir = tempfile::tempdir().expect("tempdir");
         let p = dir.path().join("c.toml");
         std::fs::write(&p, text).expect("write");
-        match read_toml::<Config>(&p).and_then(|c| c.problem()) {
+        match read_config::<InclineConfig>(&p, &[]).and_then(|c| c.problem().map_err(anyhow::Error::from)) {
             Ok(_) => panic!("accepted:\n{text}"),
             Err(e) => format!("{e:#}"),
         }
@@ -631,7 +383,7 @@ wall_friction_angle_deg = 22.5
             ("table-6.5.toml", 23.0, 19, 18.0, 0.004, 0.65),
             ("table-6.6.toml", 23.0, 27, 26.0, 0.04, 0.7),
         ] {
-            let c: Config = read_toml(&example(file)).expect(file);
+            let c: InclineConfig = read_config(&example(file), &[]).expect(file);
             let (p, o) = c.problem().expect(file);
             assert_eq!(p.geometry.nodes, n);
             assert_eq!(p.geometry.depth_ratio, h);
@@ -640,7 +392,7 @@ wall_friction_angle_deg = 22.5
             assert_eq!(p.boundary.wall_restitution, eps);
             assert_eq!(o.tolerance, 1e-10);
             match p.model {
-                FlowModel::StressCoefficient(m) => assert_eq!(m.kinetic.restitution, eps),
+                granflow_incline::FlowModel::StressCoefficient(m) => assert_eq!(m.kinetic.restitution, eps),
                 other => panic!("{other:?}"),
             }
             // The library's definition of the same case agrees.
@@ -669,17 +421,47 @@ wall_friction_angle_deg = 22.5
         assert!(config_error(&bad_model).contains("stress-coefficients"));
         let bad_override = GOOD.replace(
             "preset = \"table-6.5\"",
-            "preset = \"table-6.5\"\n[rheology.overrides]\nrestitution = 1.5",
+            "preset = \"table-6.5\"\n[rheology.params]\nrestitution = 1.5",
         );
         let msg = config_error(&bad_override);
         assert!(msg.contains("restitution"), "{msg}");
         let bad_phi = GOOD.replace(
             "preset = \"table-6.5\"",
-            "preset = \"table-6.5\"\n[rheology.overrides]\nfriction_angle_deg = 91",
+            "preset = \"table-6.5\"\n[rheology.params.critical_state]\nfriction_angle_deg = 91",
         );
-        assert!(config_error(&bad_phi).contains("friction_angle_deg"));
+        assert!(config_error(&bad_phi).contains("critical_state.friction_angle_deg"));
+        let old_syntax = GOOD.replace(
+            "preset = \"table-6.5\"",
+            "preset = \"table-6.5\"\n[rheology.overrides]\nrestitution = 0.7",
+        );
+        let msg = config_error(&old_syntax);
+        assert!(msg.contains("rheology.overrides was replaced by [rheology.params]"), "{msg}");
+        let incomplete = GOOD
+            .replace("table-6.5", "jop-2006")
+            .replace("preset = \"jop-2006\"", "preset = \"jop-2006\"\n[rheology.params.beta1]\nm1 = 0.1");
+        let msg = config_error(&incomplete);
+        assert!(msg.contains("rheology.params.beta1.m2"), "{msg}");
         let typo_solver = format!("{GOOD}\n[solver]\ntolerence = 1e-9\n");
         assert!(config_error(&typo_solver).contains("tolerence"));
+    }
+
+    #[test]
+    fn set_overrides_equal_the_same_keys_in_the_file() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let base = dir.path().join("base.toml");
+        std::fs::write(&base, GOOD).expect("write");
+        let edited = dir.path().join("edited.toml");
+        let text = GOOD
+            .replace("angle_deg = 23.0", "angle_deg = 24.5")
+            .replace("preset = \"table-6.5\"", "preset = \"table-6.5\"\n[rheology.params.beta1]\nm2 = 300.0");
+        std::fs::write(&edited, text).expect("write");
+        let sets = ["geometry.angle_deg=24.5".to_string(), "rheology.params.beta1.m2=300".to_string()];
+        let a: InclineConfig = read_config(&base, &sets).expect("with --set");
+        let b: InclineConfig = read_config(&edited, &[]).expect("edited");
+        assert_eq!(a, b);
+        assert_eq!(a.problem().expect("a"), b.problem().expect("b"));
+        let e = read_config::<InclineConfig>(&base, &["geometry.angel_deg=3".to_string()]).expect_err("typo");
+        assert!(format!("{e:#}").contains("angel_deg"), "{e:#}");
     }
 
     #[test]
@@ -691,7 +473,8 @@ wall_friction_angle_deg = 22.5
         std::fs::write(&compare, "Z,v_s,u_hat,T_hat\n0.0,0.55,0.2,\n0.5,0.55,1.2,0.014\n1.0,,1.8,0.004\n")
             .expect("write");
         let out = dir.path().join("out");
-        run(Args { config: cfg.clone(), out: out.clone(), compare: Some(compare) }).expect("run");
+        run(Args { config: cfg.clone(), out: out.clone(), compare: Some(compare), set: SetArgs::default() })
+            .expect("run");
         let csv = std::fs::read_to_string(out.join("profile.csv")).expect("profile.csv");
         assert!(csv.starts_with("Z,v_s,u_hat,T_hat,F1,beta1,beta2,beta3,regime,"), "{}", &csv[..80]);
         assert_eq!(csv.lines().count(), 20);
@@ -717,7 +500,10 @@ wall_friction_angle_deg = 22.5
         // The same folder, an unconverged solve: no profile.csv/plots, a marked last iterate, an error.
         let capped = format!("{GOOD}\n[solver]\nmax_iterations = 1\ncontinuation = false\n");
         std::fs::write(&cfg, capped).expect("write");
-        let err = format!("{:#}", run(Args { config: cfg, out: out.clone(), compare: None }).unwrap_err());
+        let err = format!(
+            "{:#}",
+            run(Args { config: cfg, out: out.clone(), compare: None, set: SetArgs::default() }).unwrap_err()
+        );
         assert!(err.contains("no converged solution") && err.contains("max-iterations"), "{err}");
         assert!(!out.join("profile.csv").exists() && !out.join("profiles.png").exists());
         assert!(out.join("unconverged_last_iterate.csv").exists());
@@ -734,11 +520,13 @@ wall_friction_angle_deg = 22.5
         let out = dir.path().join("first");
         let cfg = dir.path().join("case.toml");
         std::fs::write(&cfg, GOOD).expect("write");
-        run(Args { config: cfg.clone(), out: out.clone(), compare: None }).expect("first run");
+        run(Args { config: cfg.clone(), out: out.clone(), compare: None, set: SetArgs::default() })
+            .expect("first run");
         let again = format!("{GOOD}\n[solver]\ninitial_guess = \"first/profile.csv\"\n");
         std::fs::write(&cfg, again).expect("write");
         let out2 = dir.path().join("second");
-        run(Args { config: cfg, out: out2.clone(), compare: None }).expect("second run");
+        run(Args { config: cfg, out: out2.clone(), compare: None, set: SetArgs::default() })
+            .expect("second run");
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out2.join("summary.json")).expect("json"))
                 .expect("json");

@@ -10,6 +10,7 @@ mod incline;
 mod output;
 mod relevance;
 mod rheology_args;
+mod settings;
 mod state;
 
 use clap::{Parser, Subcommand};

@@ -4,7 +4,7 @@
 //! so an interrupted run leaves either the previous complete file or the new complete file,
 //! never a truncated one.
 
-// Some helpers serve subcommands that later issues fill in.
+// Some helpers serve subcommands that are not built yet.
 #![allow(dead_code)]
 
 use std::io::Write;
@@ -12,7 +12,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use serde::Serialize;
-use serde::de::DeserializeOwned;
 
 /// Creates the output folder (and its parents) if needed.
 pub fn create_out_dir(dir: &Path) -> anyhow::Result<()> {
@@ -82,13 +81,6 @@ pub fn cell(v: Option<f64>) -> String {
     }
 }
 
-/// Reads a TOML file into `T`; unknown keys are errors when `T` denies them (serde), and the
-/// message names the file, the line and the offending key.
-pub fn read_toml<T: DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
-}
-
 fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
@@ -118,21 +110,5 @@ mod tests {
         t.row([cell(Some(0.1)), cell(None)]).expect("row");
         t.save(&p).expect("save");
         assert_eq!(std::fs::read_to_string(&p).expect("read"), "a,b\n0.1,\n");
-    }
-
-    #[derive(Debug, serde::Deserialize)]
-    #[serde(deny_unknown_fields)]
-    #[allow(dead_code)]
-    struct Conf {
-        angle: f64,
-    }
-
-    #[test]
-    fn read_toml_rejects_unknown_keys_naming_them() {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let p = dir.path().join("c.toml");
-        std::fs::write(&p, "angle = 1.0\nangel = 2.0\n").expect("write");
-        let err = read_toml::<Conf>(&p).expect_err("unknown key");
-        assert!(format!("{err}").contains("angel"), "{err}");
     }
 }

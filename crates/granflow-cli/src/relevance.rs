@@ -23,6 +23,9 @@ pub struct Args {
     /// TOML file whose keys override the preset (unknown keys are errors).
     #[arg(long, value_name = "FILE.toml")]
     pub params: Option<PathBuf>,
+    /// Override one parameter: KEY=VALUE with KEY as in a --params file (e.g. `--set beta1.m2=300`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Void ratio e of the flowing mass (the thesis assesses 0.995).
     #[arg(long, default_value_t = 0.995, value_name = "E", allow_negative_numbers = true)]
     pub void_ratio: f64,
@@ -81,6 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let margs = ModelArgs {
         preset: args.preset.clone(),
         params: args.params.clone(),
+        set: args.set.clone(),
         density: args.density,
         diameter: args.diameter[0],
     };

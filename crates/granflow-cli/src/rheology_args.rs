@@ -7,12 +7,11 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use granflow_rheology::presets::{PRESET_NAMES, preset};
 use granflow_rheology::{
-    Beta1Params, Cibl, ModelKind, ModelState, MuI, ParameterSet, Rheology, inertial_number,
-    inverse_savage_number,
+    ModelKind, ModelState, ParameterPatch, ParameterSet, Rheology, inertial_number, inverse_savage_number,
 };
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use crate::output::read_toml;
+use crate::settings::{apply_sets, from_table, read_config};
 
 /// Flags that choose the parameters and the material, shared by the rheology commands.
 #[derive(Debug, Clone, clap::Args)]
@@ -25,11 +24,16 @@ pub struct ModelArgs {
     /// docs/models.md; unknown keys are errors).
     #[arg(long, value_name = "FILE.toml")]
     pub params: Option<PathBuf>,
+    /// Override one parameter: KEY=VALUE with KEY as in a --params file (e.g.
+    /// `--set beta1.m2=300`, `--set critical_state.gamma=0.9`); applied after --params.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Particle density ρ in kg/m³.
     #[arg(long, default_value_t = 1095.0, value_name = "KG_PER_M3", allow_negative_numbers = true)]
     pub density: f64,
-    /// Mean particle diameter d in m; the states depend on γ̇d only (READING.md #13), d converts
-    /// γ̇d to the shear rate γ̇ = γ̇d/d reported beside it.
+    /// Mean particle diameter d in m; the states depend on γ̇d only (docs/thesis-conventions.md,
+    /// "Shear rate and diameter enter as γ̇d"), d converts γ̇d to the shear rate γ̇ = γ̇d/d reported
+    /// beside it.
     #[arg(long, default_value_t = 0.04, value_name = "M", allow_negative_numbers = true)]
     pub diameter: f64,
 }
@@ -41,14 +45,30 @@ impl ModelArgs {
         positive("--diameter", self.diameter, "m")
     }
 
-    /// The preset with the `--params` overrides applied.
+    /// The parameter patch of `--params` and `--set`.
+    pub fn patch(&self) -> anyhow::Result<ParameterPatch> {
+        match &self.params {
+            Some(path) => read_config(path, &self.set),
+            None => {
+                let mut table = toml::Table::new();
+                apply_sets(&mut table, &self.set)?;
+                from_table(table).context("--set")
+            }
+        }
+    }
+
+    /// The preset with the `--params` and `--set` overrides applied.
     pub fn parameter_set(&self) -> anyhow::Result<ParameterSet> {
-        let mut set = preset(&self.preset).with_context(|| {
-            format!("unknown preset `{}`; valid presets: {}", self.preset, PRESET_NAMES.join(", "))
-        })?;
-        if let Some(path) = &self.params {
-            let patch: ParamsFile = read_toml(path)?;
-            patch.apply(&mut set, &self.preset).with_context(|| format!("applying {}", path.display()))?;
+        if preset(&self.preset).is_none() {
+            bail!("unknown preset `{}`; valid presets: {}", self.preset, PRESET_NAMES.join(", "));
+        }
+        let patch = self.patch()?;
+        let mut set = preset(&self.preset).context("preset")?;
+        if self.params.is_some() || !patch.is_empty() {
+            patch.apply(&mut set, &self.preset).with_context(|| match &self.params {
+                Some(p) => format!("applying {}", p.display()),
+                None => "applying --set".to_string(),
+            })?;
         }
         Ok(set)
     }
@@ -75,125 +95,10 @@ pub fn parse_model(s: &str) -> Result<ModelKind, String> {
     s.parse()
 }
 
-/// A `--params` file: any subset of a preset's parameters. Tables (`critical_state`, `beta1`,
-/// `mu_i`, `cibl`) may be partial when the preset has them, and must be complete otherwise.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ParamsFile {
-    source: Option<String>,
-    max_solid_fraction: Option<f64>,
-    restitution: Option<f64>,
-    random_loose_void_ratio: Option<f64>,
-    quasi_static_inertial_number: Option<f64>,
-    ad_product: Option<f64>,
-    critical_state: Option<CriticalStatePatch>,
-    beta1: Option<Beta1Patch>,
-    mu_i: Option<MuIPatch>,
-    cibl: Option<CiblPatch>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CriticalStatePatch {
-    gamma: Option<f64>,
-    lambda: Option<f64>,
-    friction: Option<f64>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Beta1Patch {
-    m1: Option<f64>,
-    m2: Option<f64>,
-    m3: Option<f64>,
-    m4: Option<f64>,
-    m5: Option<f64>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MuIPatch {
-    static_friction: Option<f64>,
-    limit_friction: Option<f64>,
-    reference_inertial_number: Option<f64>,
-    max_solid_fraction: Option<f64>,
-    min_solid_fraction: Option<f64>,
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CiblPatch {
-    omega: Option<f64>,
-    kappa: Option<f64>,
-}
-
-/// The overriding value, else the base value, else an error naming the key.
-fn pick(key: &str, patch: Option<f64>, base: Option<f64>, preset: &str) -> anyhow::Result<f64> {
-    patch.or(base).with_context(|| {
-        format!("`{key}` is not set by preset {preset}; a table that the preset lacks must give every key")
-    })
-}
-
-impl ParamsFile {
-    /// Applies the overrides to `set` (from preset `preset`, named in errors).
-    fn apply(self, set: &mut ParameterSet, preset: &str) -> anyhow::Result<()> {
-        if let Some(s) = self.source {
-            set.source = s;
-        } else {
-            set.source = format!("{} (with overrides)", set.source);
-        }
-        if let Some(v) = self.max_solid_fraction {
-            set.max_solid_fraction = v;
-        }
-        set.restitution = self.restitution.or(set.restitution);
-        set.random_loose_void_ratio = self.random_loose_void_ratio.or(set.random_loose_void_ratio);
-        set.quasi_static_inertial_number =
-            self.quasi_static_inertial_number.or(set.quasi_static_inertial_number);
-        set.ad_product = self.ad_product.or(set.ad_product);
-        if let Some(c) = self.critical_state {
-            let csl = &mut set.critical_state;
-            csl.gamma = c.gamma.unwrap_or(csl.gamma);
-            csl.lambda = c.lambda.unwrap_or(csl.lambda);
-            csl.friction = c.friction.unwrap_or(csl.friction);
-        }
-        if let Some(b) = self.beta1 {
-            let base = set.beta1;
-            set.beta1 = Some(Beta1Params {
-                m1: pick("beta1.m1", b.m1, base.map(|x| x.m1), preset)?,
-                m2: pick("beta1.m2", b.m2, base.map(|x| x.m2), preset)?,
-                m3: pick("beta1.m3", b.m3, base.map(|x| x.m3), preset)?,
-                m4: pick("beta1.m4", b.m4, base.map(|x| x.m4), preset)?,
-                m5: pick("beta1.m5", b.m5, base.map(|x| x.m5), preset)?,
-            });
-        }
-        if let Some(m) = self.mu_i {
-            // μ(I) falls back on Jop et al. (2006) when a set has no μ(I) table.
-            let base = set.mu_i.unwrap_or(MuI::JOP_2006);
-            set.mu_i = Some(MuI {
-                static_friction: m.static_friction.unwrap_or(base.static_friction),
-                limit_friction: m.limit_friction.unwrap_or(base.limit_friction),
-                reference_inertial_number: m
-                    .reference_inertial_number
-                    .unwrap_or(base.reference_inertial_number),
-                max_solid_fraction: m.max_solid_fraction.unwrap_or(base.max_solid_fraction),
-                min_solid_fraction: m.min_solid_fraction.unwrap_or(base.min_solid_fraction),
-            });
-        }
-        if let Some(c) = self.cibl {
-            let base = set.cibl;
-            set.cibl = Some(Cibl {
-                omega: pick("cibl.omega", c.omega, base.map(|x| x.omega), preset)?,
-                kappa: pick("cibl.kappa", c.kappa, base.map(|x| x.kappa), preset)?,
-            });
-        }
-        Ok(())
-    }
-}
-
 /// Reads a `--params` file (for tests of the parser alone).
 #[cfg(test)]
-fn read_params(path: &std::path::Path) -> anyhow::Result<ParamsFile> {
-    read_toml(path)
+fn read_params(path: &std::path::Path) -> anyhow::Result<ParameterPatch> {
+    read_config(path, &[])
 }
 
 /// One evaluated state, as written by `granflow state --json` and as one row of
@@ -260,7 +165,8 @@ pub struct StateRecord {
     /// β3.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub beta3: Option<f64>,
-    /// Why cells are empty, and flags on valid states (READING.md #10).
+    /// Why cells are empty, and flags on valid states (e_cs < e_m: docs/thesis-conventions.md,
+    /// "Cluster void ratio below e_m").
     pub notes: Vec<String>,
     /// Number of [`granflow_rheology::StateFlag`]s raised on the state (not serialised; they are
     /// in `notes`).
@@ -268,7 +174,7 @@ pub struct StateRecord {
     pub flags: usize,
 }
 
-/// Header of `framework.csv` (issue 2).
+/// Header of `framework.csv` (the columns documented in docs/models.md, "Output").
 pub const CSV_HEADER: [&str; 15] = [
     "model", "e", "gd", "sigma_z", "tau_xz", "mu", "T", "I", "F1", "e_cs", "beta1", "beta2", "beta3",
     "regime", "note",
@@ -387,7 +293,7 @@ mod tests {
     use super::*;
 
     fn args(preset: &str, params: Option<PathBuf>) -> ModelArgs {
-        ModelArgs { preset: preset.into(), params, density: 1095.0, diameter: 0.04 }
+        ModelArgs { preset: preset.into(), params, set: Vec::new(), density: 1095.0, diameter: 0.04 }
     }
 
     #[test]

@@ -34,6 +34,7 @@
 //! ```
 
 pub mod checkpoint;
+pub mod config;
 pub mod contact;
 pub mod domain;
 pub mod error;

@@ -13,7 +13,8 @@ use crate::sim::{SimConfig, Simulation};
 
 /// The seven size classes of thesis App. A.1 (radii 0.008125 … 0.01104 m, counts from the id
 /// ranges, then `ini rad mult 2`), rescaled so that the count-weighted mean diameter is
-/// `mean_diameter` (READING.md #18; the App. A.1 mean is ≈ 0.0395 m).
+/// `mean_diameter` (docs/thesis-conventions.md, "Radius classes of App. A.1"; the App. A.1 count
+/// mean is 0.03896 m = 0.974 × its nominal `d_` = 0.04 m).
 pub fn app_a1_size_classes(mean_diameter: f64) -> Vec<SizeClass> {
     let table = [
         (0.008125, 25),

@@ -90,8 +90,10 @@ fn energy_of_elastic_frictionless_gas_is_conserved_to_second_order() {
     let e1 = max_energy_error(1.0);
     let e2 = max_energy_error(0.5);
     println!("max relative energy error: Δt {e1:.3e}, Δt/2 {e2:.3e}, ratio {:.2}", e1 / e2);
-    // Velocity Verlet: bounded error ∝ Δt² (ratio 4 when halving Δt; ≥ 3 allows for the
-    // non-smooth contact onset). The absolute bound is only a sanity check: at App. A.1's
+    // Velocity Verlet: bounded error ∝ Δt² (ratio 4 when halving Δt). The largest error of a run
+    // is one contact event, a different one at each Δt once the trajectories diverge, so single
+    // ratios scatter (measured 7.7, 4.0, 3.2, 6.3 for Δt … Δt/16; order 2.3 overall); ≥ 3 allows
+    // for that and for the non-smooth contact onset. The absolute bound is only a sanity check: at App. A.1's
     // Δt = 0.25 × the Rayleigh step and impacts of up to ~10 m/s a contact spans a few tens of
     // steps, which gives errors of order 10⁻³.
     assert!(e1 < 1e-2, "energy error {e1}");

@@ -7,9 +7,8 @@
 //!   itself from the scripts in tests/data (self-contained, runs in the default suite);
 //! - the standard 32,000-sphere benchmark `bench/in.chute`, whose data file is LAMMPS's (GPL) and
 //!   is not copied here: `#[ignore]`d, run with
-//!   `cargo test --release -p granflow-dem --test lammps_chute -- --ignored` where
-//!   `shared/bench/lammps-chute/` sits beside the repository (or `GRANFLOW_CHUTE_DATA` names the
-//!   file).
+//!   `GRANFLOW_CHUTE_DATA=/path/to/data.chute.gz cargo test --release -p granflow-dem --test
+//!   lammps_chute -- --ignored` (LAMMPS's `bench/data.chute`, gzipped; tests/data/README.md).
 
 use std::path::{Path, PathBuf};
 
@@ -63,11 +62,11 @@ fn small_chute_matches_lammps_thermo() {
 }
 
 #[test]
-#[ignore = "needs LAMMPS's data.chute.gz in shared/bench/lammps-chute beside the repository"]
+#[ignore = "needs LAMMPS's bench/data.chute, gzipped, at the path in GRANFLOW_CHUTE_DATA"]
 fn standard_chute_matches_lammps_thermo() {
-    let path = std::env::var_os("GRANFLOW_CHUTE_DATA").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/bench/lammps-chute/data.chute.gz")
-    });
+    let path = std::env::var_os("GRANFLOW_CHUTE_DATA")
+        .map(PathBuf::from)
+        .expect("set GRANFLOW_CHUTE_DATA to LAMMPS's bench/data.chute, gzipped (tests/data/README.md)");
     let data = read_gz(&path);
     // (step, ke, erotate) as printed by LAMMPS: 8 significant digits.
     let lammps = [

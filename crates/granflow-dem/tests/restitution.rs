@@ -1,4 +1,4 @@
-//! Binary-collision restitution of the two Hertz damping forms (READING.md #17) for the thesis
+//! Binary-collision restitution of the two Hertz damping forms (thesis Eq. 3.3b; docs/thesis-conventions.md, "Damping of Eq. 3.3b with Hertz contacts") for the thesis
 //! material (Table 3.1, d = 40 mm spheres, impact at 1 m/s): the calibrated form must deliver
 //! the target within 1 %; the PFC form of thesis Eq. 3.3 is reported and checked against the
 //! continuous-time prediction ε(α = 2β√(3/2)) of the dimensionless collision

@@ -1,7 +1,7 @@
 //! The inclined-flow cases of the thesis with the parameters of their tables: model parameters
 //! from granflow-rheology's presets, geometry and base from Tables 6.4–6.6, N = H/d nodes and
-//! h = N − 1 (READING.md #5). The shipped configs `examples/incline/table-6.*.toml` describe the same
-//! problems (a CLI test checks that they agree).
+//! h = N − 1 (docs/thesis-conventions.md, "Node count and depth ratio"). The shipped configs
+//! `examples/incline/table-6.*.toml` describe the same problems (a CLI test checks that they agree).
 
 use granflow_rheology::ModelKind;
 use granflow_rheology::presets::preset;

@@ -19,6 +19,9 @@ pub enum InclineError {
         /// Valid range in interval notation, with units.
         range: String,
     },
+    /// A config is inconsistent (a required table missing, a replaced key used).
+    #[error("{0}")]
+    Config(String),
     /// The rheology's own parameters are invalid (or the model is not supported here).
     #[error("rheology: {0}")]
     Rheology(#[from] RheologyError),

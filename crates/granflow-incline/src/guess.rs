@@ -1,4 +1,5 @@
-//! Initial guesses: the automatic local (conduction-free) solution of READING.md #16, and a
+//! Initial guesses: the automatic local (conduction-free) solution (App. B reads its guess from a
+//! file the thesis does not give; docs/thesis-conventions.md, "The automatic initial guess"), and a
 //! user-supplied profile interpolated onto the nodes.
 //!
 //! The automatic guess puts at every node the homogeneous steady simple-shear state of the model

@@ -1,5 +1,7 @@
 //! Steady fully developed (SFD) inclined granular flow: the boundary-value problem of thesis
-//! Sec. 6.4 (Eq. 6.18–6.29), for the kinetic rheologies of `granflow-rheology` and μ(I).
+//! Sec. 6.4 (Eq. 6.18–6.29), for the stress-coefficient model, Savage (1982), Louge (2003) and μ(I)
+//! of `granflow-rheology` ([`FlowModel`]; Savage (1998) is refused: it has no restitution
+//! coefficient, hence no dissipation for the energy equation).
 //!
 //! # Model card
 //! - **Problem**: a layer of depth H = h d on a plane inclined at θ, steady and fully developed:
@@ -8,21 +10,24 @@
 //!   specularity φ, wall restitution ε_w, wall friction δ) and the free-surface conditions of
 //!   Eq. 6.21; dimensionless variables of Eq. 6.22j.
 //! - **Discretisation**: exactly App. B's residual (rows, order, scaling, the `if` of the
-//!   restriction dû/dZ ≥ 0; see `docs/incline.md`), so that R1 = max|E|
-//!   (Eq. 6.29a) and R2 (Eq. 6.29b) mean what they mean in the thesis. N and h are independent
-//!   (READING.md #5).
-//! - **Solver**: automatic initial guess from the local homogeneous states (READING.md #16) or a user
-//!   profile ([`GuessProfile`]); Newton's method with the exact Jacobian by forward-mode automatic
+//!   restriction dû/dZ ≥ 0; see `docs/incline.md` and docs/thesis-conventions.md, "Residual
+//!   scaling of App. B"), so that R1 = max|E| (Eq. 6.29a) and R2 (Eq. 6.29b) mean what they mean
+//!   in the thesis. N and h are independent (docs/thesis-conventions.md, "Node count and depth
+//!   ratio").
+//! - **Solver**: automatic initial guess from the local homogeneous states
+//!   (docs/thesis-conventions.md, "The automatic initial guess") or a user profile
+//!   ([`GuessProfile`]); Newton's method with the exact Jacobian by forward-mode automatic
 //!   differentiation (num-dual, through the implicit F1 root of Eq. 6.16), a sparse LU of a banded
 //!   augmented system (faer; symbolic factorisation once), a line search that rejects inadmissible
 //!   iterates, continuation in φ, h or θ when the direct solve fails ([`ContinuationParameter`]).
 //!   How a solve ended is an [`Outcome`]; [`SolveResult::profile`] refuses unconverged results.
 //! - **Output**: [`Profile`]: v_s, û, T̂, F1, β1–β3, stresses, q_s and regime at every node, in SI
 //!   and dimensionless form, recomputed independently of the scaled residual.
-//! - **Caveats**: the stress-coefficient model is discontinuous at e = e* (READING.md #6); several
-//!   steady solutions can exist (the guess picks the densest rate-strengthening local state);
-//!   continuation does not follow folds. In double precision max|E| cannot go far below ~1e-10 at
-//!   N ≈ 400 (T̂″ terms of order T̂/ΔZ²).
+//! - **Caveats**: the stress-coefficient model is discontinuous at e = e*
+//!   (docs/thesis-conventions.md, "The β1 switch at e = e*"); several steady solutions can exist
+//!   (the guess picks the densest rate-strengthening local state); continuation does not follow
+//!   folds. In double precision max|E| cannot go far below ~1e-10 at N ≈ 400 (T̂″ terms of order
+//!   T̂/ΔZ²).
 //!
 //! ```
 //! use granflow_incline::{Boundary, FlowModel, Geometry, InclineProblem, SolverOptions, solve};
@@ -42,6 +47,7 @@
 //! ```
 
 pub mod cases;
+pub mod config;
 pub mod error;
 mod guess;
 mod linear;
@@ -52,6 +58,7 @@ pub mod solve;
 pub mod solver;
 
 pub use cases::{THESIS_CASES, thesis_case};
+pub use config::InclineConfig;
 pub use error::{InclineError, Result};
 pub use guess::GuessProfile;
 pub use problem::{Boundary, FlowModel, Geometry, InclineProblem};

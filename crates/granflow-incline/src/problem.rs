@@ -124,7 +124,8 @@ pub struct Geometry {
     /// θ: inclination of the plane, rad, in (0, π/2).
     pub inclination: f64,
     /// h = H/d: flow depth in particle diameters, measured between the first and the last node
-    /// (READING.md #5: the thesis's cases use N = H/d nodes and h = N − 1), > 0.
+    /// (the thesis's cases use N = H/d nodes and h = N − 1: docs/thesis-conventions.md, "Node count
+    /// and depth ratio"), > 0.
     pub depth_ratio: f64,
     /// N: number of nodes, ≥ 5 (the one-sided stencils of Eq. 6.24–6.25 use three nodes).
     pub nodes: usize,

@@ -19,10 +19,11 @@
 //! - x-momentum, base (Eq. 6.22e divided by tan θ as in App. B):
 //!   `β2 σ̂^f tan φ/tan θ + β1 g2 √T̂ dû/dZ/(h tan θ)^{1/2} − (h/tan θ)^{1/2} φ π√3 β1 v_s g0 √T̂ û/(6 v_s^m)
 //!   − β2 σ̂^f tan δ/tan θ`.
-//! - Restriction dû/dZ ≥ 0 (READING.md #15): where the frictional shear stress alone exceeds the
-//!   available one (the sum of the other terms), the x-momentum row is replaced by its
-//!   collisional term alone (`β1 g2 (…)^{1/2} dû/dZ`), which drives dû/dZ to 0. The switch
-//!   compares real parts; it is continuous (both branches agree at the switch).
+//! - Restriction dû/dZ ≥ 0 (Sec. 6.4.2.1; docs/thesis-conventions.md, "The restriction
+//!   dû/dZ ≥ 0"): where the frictional shear stress alone exceeds the available one (the sum of
+//!   the other terms), the x-momentum row is replaced by its collisional term alone
+//!   (`β1 g2 (…)^{1/2} dû/dZ`), which drives dû/dZ to 0. The switch compares real parts; it is
+//!   continuous (both branches agree at the switch).
 //! - energy, interior (Eq. 6.22c with ∂/∂Z expanded by the chain rule as App. B does):
 //!   `g3' v' √T̂ T̂' + g3 T̂'²/(2√T̂) + g3 √T̂ T̂'' + P − h² g5 T̂^{3/2} + g4' T̂^{3/2} v'² + (3/2) g4 √T̂ T̂' v'
 //!   + g4 T̂^{3/2} v''`, with the production P of the model ([`crate::FlowModel`]):

@@ -57,6 +57,14 @@ pub enum RheologyError {
         /// Shear velocity of the state, m/s.
         shear_velocity: f64,
     },
+    /// A parameter patch cannot be applied to its preset.
+    #[error("parameter `{key}`: {reason}")]
+    InvalidPatch {
+        /// Dotted key of the parameter (e.g. `beta1.m1`).
+        key: String,
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 /// Result type of this crate.

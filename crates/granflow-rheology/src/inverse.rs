@@ -5,10 +5,11 @@
 //! must survive three features of the models:
 //!
 //! - **Jumps.** The stress-coefficient model is discontinuous at e = e* (β1 of Eq. 6.15 switches;
-//!   READING.md #6), and just below e* Eq. 6.16 has no root for F1 on a thin band of void ratios
-//!   (e.g. 0.8492 < e < 0.85 at γ̇d = 10 m/s with Table 6.3). σz therefore jumps from one value to
-//!   another with no state between them; a target inside the jump has no state, and the search says
-//!   so ([`RheologyError::NoState`] naming the two sides) instead of returning the edge.
+//!   docs/thesis-conventions.md, "The β1 switch at e = e*"), and just below e* Eq. 6.16 has no
+//!   root for F1 on a thin band of void ratios (e.g. 0.8492 < e < 0.85 at γ̇d = 10 m/s with
+//!   Table 6.3). σz therefore jumps from one value to another with no state between them; a target
+//!   inside the jump has no state, and the search says so ([`RheologyError::NoState`] naming the
+//!   two sides) instead of returning the edge.
 //! - **Several branches.** Kinetic theory gives σz = ρ g1 g2/g5 (γ̇d)² in the collisional limit,
 //!   which falls with e and rises again in very dilute states (g1 g2/g5 ∝ 1/v_s as v_s → 0, Lun et
 //!   al. 1984), so a target may be met twice in e. The stress-coefficient model's σz(γ̇d) at fixed
@@ -406,7 +407,7 @@ impl Rheology {
     }
 
     /// Void ratios at which the model's state is discontinuous: e* for the stress-coefficient
-    /// model (Eq. 6.15, READING.md #6), none for the others.
+    /// model (Eq. 6.15; docs/thesis-conventions.md, "The β1 switch at e = e*"), none for the others.
     pub fn void_ratio_discontinuities(&self) -> Vec<f64> {
         match self {
             Rheology::StressCoefficient(m) => vec![m.random_loose_void_ratio],
@@ -473,7 +474,7 @@ impl Rheology {
                     "e",
                     "",
                     " (the stress-coefficient model's switch at e* and the band below e* where Eq. 6.16 \
-                     has no root for F1: READING.md #6, #7)",
+                     has no root for F1: thesis Eq. 6.15, 6.16)",
                 );
                 if !others.is_empty() {
                     reason.push_str(&format!(

@@ -10,8 +10,9 @@
 //! exact derivatives (`num-dual`). The only derivative that appears inside a definition,
 //! ∂(v_s² g0)/∂v_s in g4 (Eq. 6.2k), is itself taken by automatic differentiation.
 //!
-//! Caveat (READING.md #1): the thesis's MATLAB listing prints 4/25 in g2; Eq. 6.2d, the listing's
-//! own derivative `dg2` and Lun et al. (1984) have 64/25, which is used here.
+//! Caveat: the thesis's MATLAB listing (App. B) prints 4/25 in g2; Eq. 6.2d, the listing's own
+//! derivative `dg2` and Lun et al. (1984) have 64/25, which is used here (docs/thesis-conventions.md,
+//! "The 64/25 of g2").
 
 use std::f64::consts::PI;
 
@@ -51,8 +52,8 @@ impl KineticParams {
         void_ratio(self.max_solid_fraction)
     }
 
-    /// Checks that a void ratio is a valid state: finite and e > e^m (v_s < v_s^m, where g0 is
-    /// positive; READING.md #11).
+    /// Checks that a void ratio is a valid state: finite and e > e^m (v_s < v_s^m, where g0 of
+    /// Eq. 6.2f is positive; docs/thesis-conventions.md, "Void ratios at or below e_m").
     pub fn check_void_ratio(&self, e: f64) -> Result<()> {
         check_state("void_ratio", e, self.min_void_ratio(), f64::INFINITY, Bounds::Open, "")
     }
@@ -191,7 +192,8 @@ mod tests {
 
     #[test]
     fn g5_equals_mfix_form() {
-        // READING.md #2: 48/√π η(1−η) v² g0 = 12/√π (1−ε²) v² g0 (MFIX's dissipation).
+        // Eq. 6.2l: 48/√π η(1−η) v² g0 = 12/√π (1−ε²) v² g0, the MFIX form of Lun et al.'s
+        // dissipation (docs/thesis-conventions.md, "g5 in the MFIX form").
         let v: f64 = 0.45;
         let eps = KT.restitution;
         let mfix = 12.0 / PI.sqrt() * (1.0 - eps * eps) * v * v * KT.g0(v);

@@ -14,7 +14,8 @@
 //!
 //! Everything is generic over a dual-number type ([`Scalar`]), so derivatives of any output with
 //! respect to e and γ̇d are exact (`num-dual`), including through the implicit roots (F1 of
-//! Eq. 6.16, T of Eq. 6.5b). Homogeneous states depend on γ̇ and d only through γ̇d (READING.md #13).
+//! Eq. 6.16, T of Eq. 6.5b). Homogeneous states depend on γ̇ and d only through γ̇d
+//! (docs/thesis-conventions.md, "Shear rate and diameter enter as γ̇d").
 //!
 //! This crate does no I/O. See `docs/models.md` for the model cards.
 
@@ -23,6 +24,7 @@ pub mod error;
 pub mod inverse;
 pub mod kinetic;
 pub mod models;
+pub mod patch;
 pub mod presets;
 pub mod relevance;
 pub mod state;
@@ -42,6 +44,7 @@ pub use models::mu_i::MuI;
 pub use models::savage1982::Savage1982;
 pub use models::savage1998::Savage1998;
 pub use models::stress_coefficient::{Beta1Params, StressCoefficient};
+pub use patch::ParameterPatch;
 pub use presets::ParameterSet;
 pub use state::{
     ModelState, Regime, StateFlag, StressCoefficients, inertial_number, inverse_savage_number, savage_number,
@@ -157,7 +160,8 @@ impl Rheology {
         }
     }
 
-    /// Remarks on a valid state of this model (READING.md #10: e_cs < e^m), empty for most states.
+    /// Remarks on a valid state of this model (e_cs < e^m: docs/thesis-conventions.md, "Cluster void
+    /// ratio below e_m"), empty for most states.
     pub fn flags(&self, state: &ModelState<f64>) -> Vec<StateFlag> {
         let mut flags = Vec::new();
         if let (Rheology::StressCoefficient(m), Some(c)) = (self, &state.coefficients) {

@@ -5,10 +5,12 @@
 //! | `table-6.1` | thesis Table 6.1 (+ CIBL of Sec. 5.2.1) | Savage (1982), Louge (2003) framework predictions |
 //! | `table-6.2` | thesis Table 6.2 (+ CIBL) | Savage (1998) framework predictions |
 //! | `table-6.3` | thesis Table 6.3 (+ CIBL) | stress-coefficient framework predictions |
-//! | `table-6.4` | thesis Table 6.4 (Γ = 0.9, READING.md #3) | inclined flow, Silbert et al. (2001), rough base |
+//! | `table-6.4` | thesis Table 6.4 (Γ = 0.9, printed "0.0") | inclined flow, Silbert et al. (2001), rough base |
 //! | `table-6.5` | thesis Table 6.5 | inclined flow, 4 mm beads, flat-frictional base |
 //! | `table-6.6` | thesis Table 6.6 | inclined flow, 4 cm beads, flat-frictional base |
 //! | `jop-2006` | Jop, Forterre & Pouliquen (2006) | μ(I) only |
+//!
+//! Table 6.4 prints Γ as "0.0"; the preset takes 0.9 (docs/thesis-conventions.md, "Γ of Table 6.4").
 //!
 //! A set holds the union of every model's parameters; [`ParameterSet::build`] takes what a model
 //! needs and says which parameter is missing otherwise. Friction angles of the tables (φ_cs) are
@@ -116,7 +118,7 @@ pub fn preset(name: &str) -> Option<ParameterSet> {
             cibl: Some(THESIS_CIBL),
         },
         "table-6.4" => {
-            incline("thesis Table 6.4 (Silbert et al. 2001 case; Γ = 0.9 per READING.md #3)", 0.6, 24.5)
+            incline("thesis Table 6.4 (Silbert et al. 2001 case; Γ = 0.9, printed 0.0)", 0.6, 24.5)
         }
         "table-6.5" => incline("thesis Table 6.5 (4 mm beads, flat-frictional base)", 0.65, 22.5),
         "table-6.6" => incline("thesis Table 6.6 (4 cm beads, flat-frictional base)", 0.7, 22.5),

@@ -160,7 +160,8 @@ impl<D: Scalar> ModelState<D> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StateFlag {
     /// The cluster void ratio e_cs of Eq. 6.12b is below the minimum void ratio e^m: the text of
-    /// Sec. 6.3.2 states e^m ≤ e_cs ≤ e*, but Eq. 6.12b enforces only e_cs ≤ e* (READING.md #10).
+    /// Sec. 6.3.2 states e^m ≤ e_cs ≤ e*, but Eq. 6.12b enforces only e_cs ≤ e*
+    /// (docs/thesis-conventions.md, "Cluster void ratio below e_m").
     /// The state is reported as computed, with this flag, not hidden or clipped.
     ClusterVoidRatioBelowMinimum {
         /// e_cs of the state.
@@ -176,7 +177,7 @@ impl std::fmt::Display for StateFlag {
             StateFlag::ClusterVoidRatioBelowMinimum { critical_void_ratio, min_void_ratio } => write!(
                 f,
                 "e_cs = {critical_void_ratio:.6} < e_m = {min_void_ratio:.6}: Eq. 6.12b does not enforce \
-                 e_m <= e_cs (READING.md #10)"
+                 e_m <= e_cs (thesis Sec. 6.3.2)"
             ),
         }
     }

@@ -130,6 +130,7 @@ fn check_error(err: &RheologyError) -> Result<(), TestCaseError> {
             prop_assert!(msg.contains(name))
         }
         RheologyError::NonFinite { name, .. } => prop_assert!(msg.contains(name)),
+        RheologyError::InvalidPatch { key, .. } => prop_assert!(msg.contains(key.as_str())),
         RheologyError::NoCollisionalFraction { reason, .. } | RheologyError::NoState { reason, .. } => {
             prop_assert!(!reason.is_empty())
         }

@@ -26,8 +26,8 @@ pub struct Args {
     /// The problem to run.
     #[arg(value_enum)]
     problem: Problem,
-    /// LAMMPS data file for the chute problems (gzip accepted), e.g.
-    /// ../shared/bench/lammps-chute/data.chute.gz.
+    /// LAMMPS data file for the chute problems (gzip accepted): LAMMPS's bench/data.chute,
+    /// which granflow does not ship (its licence is LAMMPS's GPL).
     #[arg(long)]
     data: Option<PathBuf>,
     /// Steps to time.

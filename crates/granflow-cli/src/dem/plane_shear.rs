@@ -18,7 +18,8 @@ use anyhow::{Context, bail};
 use granflow_cells::plane_shear::{Observables, Phase, PlaneShearCell, PlaneShearConfig, Summary};
 use granflow_plot::{Figure, Legend, Marker, Panel, Series};
 
-use crate::output::{CsvTable, atomic_write, create_out_dir, read_toml, write_json};
+use crate::output::{CsvTable, atomic_write, create_out_dir, write_json};
+use crate::settings::{SetArgs, read_config};
 
 /// Flags of `granflow dem plane-shear`.
 #[derive(Debug, clap::Args)]
@@ -41,11 +42,15 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// `--set KEY=VALUE` overrides of config keys (e.g. `--set shear.bottom_velocity=5`,
+    /// `--set control.sigma_z=2e5`).
+    #[command(flatten)]
+    pub set: SetArgs,
 }
 
 /// Runs `granflow dem plane-shear`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg: PlaneShearConfig = read_toml(&args.config)?;
+    let cfg: PlaneShearConfig = read_config(&args.config, &args.set.set)?;
     cfg.validate().with_context(|| format!("{}", args.config.display()))?;
     create_out_dir(&args.out)?;
     let threads = args.threads;
@@ -201,15 +206,19 @@ fn plot_profiles(out: &Path, cell: &PlaneShearCell, s: &Summary) -> anyhow::Resu
     let fit = vec![(a + b * z0, z0 / d), (a + b * z1, z1 / d)];
     let top_h = cell.records().last().map_or(f64::NAN, |r| r.obs.top_height);
     let walls = vec![(s.bottom_velocity, 0.5), (0.0, (top_h - 0.5 * d) / d)];
-    let title =
-        format!("σz = {:.4} kPa, e = {:.4}, γ̇d = {:.4} m/s", s.sigma_z / 1e3, s.void_ratio, s.shear_velocity);
+    let title = format!(
+        "σz = {:.4} kPa, e = {:.4}, γ̇d = {:.4} m/s",
+        s.sigma_z.value / 1e3,
+        s.void_ratio.value,
+        s.shear_velocity.value
+    );
     let vs = room_for_legend(Panel::new(title, "solid fraction v_s", "z/d").with_series(
         Series::points("layers (Eq. 3.11)", pts(&|p| p.solid_fraction)).with_marker(Marker::LinePoints),
     ));
     let u = Panel::new("mean velocity (Eq. 3.6a)", "ū_x (m/s)", "z/d")
         .with_series(Series::points("layers", pts(&|p| p.mean_velocity_x)).with_marker(Marker::LinePoints))
         .with_series(
-            Series::line(format!("fit, γ̇ = {:.3} 1/s", s.shear_rate), fit).with_marker(Marker::Dashed),
+            Series::line(format!("fit, γ̇ = {:.3} 1/s", s.shear_rate.value), fit).with_marker(Marker::Dashed),
         )
         .with_series(Series::points("boundary layers", walls))
         .with_legend(Legend::UpperRight);
@@ -345,6 +354,7 @@ consolidation_steps = 1000
             threads: 1,
             checkpoint_every: 3000,
             quiet: true,
+            set: SetArgs::default(),
         })
     }
 
@@ -393,7 +403,7 @@ consolidation_steps = 1000
         let p = d.path().join("c.toml");
         std::fs::write(&p, cfg(0.04).replace("sigma_z = 984.0", "sigma_z = 984.0\nsigmaz = 1.0"))
             .expect("write");
-        let e = read_toml::<PlaneShearConfig>(&p).expect_err("unknown key");
+        let e = read_config::<PlaneShearConfig>(&p, &[]).expect_err("unknown key");
         assert!(format!("{e}").contains("sigmaz"), "{e}");
         let e =
             run_cfg(d.path(), &cfg(0.04).replace("bottom_velocity = 6.0", "bottom_velocity = 0.0"), false)
@@ -408,7 +418,7 @@ consolidation_steps = 1000
         let mut n = 0;
         for name in ["table-3.2-B", "table-3.2-C", "table-4.1-E", "table-4.1-F", "quasi-static"] {
             let p = dir.join(format!("{name}.toml"));
-            let c: PlaneShearConfig = read_toml(&p).unwrap_or_else(|e| panic!("{e:#}"));
+            let c: PlaneShearConfig = read_config(&p, &[]).unwrap_or_else(|e| panic!("{e:#}"));
             PlaneShearCell::new(c).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             n += 1;
         }

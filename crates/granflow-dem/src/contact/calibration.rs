@@ -9,7 +9,8 @@
 //! so the restitution ε = −x'(τ_end) depends on α only (not on the impact speed, mass or
 //! stiffness). The PFC form of thesis Eq. 3.3 is this family with α = 2β√(3/2) (its C uses the
 //! tangent stiffness (3/2)Kδ^{1/2}), which is why its delivered ε differs from the nominal one
-//! (READING.md #17). [`tsuji_alpha`] inverts ε(α) by bisection once per material pair.
+//! (docs/thesis-conventions.md, "Damping of Eq. 3.3b with Hertz contacts"). [`tsuji_alpha`]
+//! inverts ε(α) by bisection once per material pair.
 
 use std::sync::Mutex;
 

@@ -14,7 +14,8 @@
 //!   attractive (`damp viscous notension`). The calibrated alternative ([`HertzDamping::Calibrated`])
 //!   uses Cᵢ = α√(m kᵢ) with the secant normal stiffness Kⁿ (Tsuji et al. 1992, Powder Technol.
 //!   71:239, Eq. 11 form ∝ δ^{1/4}) and α found from ε by [`super::calibration`], so that a binary
-//!   collision delivers ε exactly (READING.md #17).
+//!   collision delivers ε exactly (docs/thesis-conventions.md, "Damping of Eq. 3.3b with Hertz
+//!   contacts").
 
 use serde::{Deserialize, Serialize};
 

@@ -5,7 +5,8 @@
 //! (Eq. 6.4a–b), τxz = (A d/(β √T)) σz γ̇ (Eq. 6.4c), T = A/(D β²) (γ̇d)² (Eq. 6.4d), β of Eq. 6.4e.
 //! The frictional normal stress is the CSL of Eq. 6.3a, as the thesis does for high stresses.
 //!
-//! The coefficients A and D are given only graphically (READING.md #12). Substituting 6.4d into
+//! The coefficients A and D are given only graphically (Sec. 6.2.2; docs/thesis-conventions.md,
+//! "A and D of Savage (1998)"). Substituting 6.4d into
 //! 6.4c gives τxz = √(AD) σz at every state, and substituting 6.4e into 6.4d gives
 //! T = [G (1 + π/8 (G⁻² + 2G⁻¹ + 1))]² (γ̇d)² / ((1 + 2G)² π A D): the model depends on A and D only
 //! through their product, which is therefore its parameter (`ad_product`).

@@ -1,0 +1,299 @@
+//! The config of a DEM box (`granflow dem run CONFIG.toml`, the Python package): domain,
+//! materials, contact law, walls, initial particles, run length and output cadence. Every key
+//! with its unit and range is listed in docs/dem.md.
+
+use std::path::PathBuf;
+
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::contact::ContactModel;
+use crate::domain::Domain;
+use crate::error::DemError;
+use crate::group::Motion;
+use crate::insertion::{SizeClass, random_packing};
+use crate::io::lammps_data::DataFile;
+use crate::material::Material;
+use crate::particles::ParticleSpec;
+use crate::problems;
+use crate::sim::{SimConfig, Simulation};
+use crate::wall::PlaneWall;
+
+/// The whole config file.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// The box.
+    pub domain: Domain,
+    /// Gravity, m/s².
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    /// Verlet skin, m (default 0.1 × the largest diameter).
+    #[serde(default)]
+    pub skin: Option<f64>,
+    /// Re-sort the particle columns every this many neighbour rebuilds (0 = never).
+    #[serde(default = "default_sort")]
+    pub sort_interval: u32,
+    /// Species 0, 1, … (`[[materials]]`).
+    pub materials: Vec<Material>,
+    /// Contact law (`[contact] law = "hertz-mindlin" | "hooke"`).
+    #[serde(default)]
+    pub contact: ContactModel,
+    /// Plane walls (`[[walls]]`).
+    #[serde(default)]
+    pub walls: Vec<PlaneWall>,
+    /// Initial particles.
+    pub particles: ParticleSource,
+    /// Run length and time step.
+    pub run: RunSection,
+    /// Output cadence.
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+fn default_sort() -> u32 {
+    20
+}
+
+/// Where the initial particles come from.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "source", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ParticleSource {
+    /// Random non-overlapping polydisperse insertion.
+    Random {
+        /// Seed of the insertion (and of the initial velocities).
+        seed: u64,
+        /// Size classes `[{ diameter = …, count = … }]` (m).
+        #[serde(default)]
+        classes: Vec<SizeClass>,
+        /// Instead of `classes`: the 750 spheres of thesis App. A.1 scaled to this mean diameter (m).
+        #[serde(default)]
+        app_a1_mean_diameter: Option<f64>,
+        /// Insertion region (default: the domain).
+        #[serde(default)]
+        region_lo: Option<[f64; 3]>,
+        /// Insertion region upper corner.
+        #[serde(default)]
+        region_hi: Option<[f64; 3]>,
+        /// Minimum surface gap between inserted spheres, m.
+        #[serde(default)]
+        gap: f64,
+        /// Trials per sphere before giving up.
+        #[serde(default = "default_attempts")]
+        max_attempts: usize,
+        /// Initial velocity components uniform in ±this, m/s.
+        #[serde(default)]
+        velocity_scale: f64,
+        /// Species of the inserted spheres.
+        #[serde(default)]
+        species: u16,
+    },
+    /// A LAMMPS `atom_style sphere` data file (gzip accepted).
+    Data {
+        /// Path, relative to the config file's folder.
+        path: PathBuf,
+        /// Factor applied to lengths (positions, diameters, box is taken from `[domain]`).
+        #[serde(default = "one")]
+        length_scale: f64,
+        /// Factor applied to velocities.
+        #[serde(default = "one")]
+        velocity_scale: f64,
+        /// Factor applied to angular velocities.
+        #[serde(default = "one")]
+        spin_scale: f64,
+        /// Use the file's densities (times `density_scale`) instead of the material's.
+        #[serde(default)]
+        use_file_density: bool,
+        /// Factor applied to the file's densities.
+        #[serde(default = "one")]
+        density_scale: f64,
+        /// Atom types held fixed (a prescribed group at rest), e.g. `[2]` for the chute base.
+        #[serde(default)]
+        fixed_types: Vec<u32>,
+    },
+}
+
+fn default_attempts() -> usize {
+    1_000_000
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Run length and time step.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Steps to run (total, counted from step 0).
+    #[serde(default)]
+    pub steps: Option<u64>,
+    /// Or: simulated time to reach, s.
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// Explicit time step, s.
+    #[serde(default)]
+    pub time_step: Option<f64>,
+    /// Or: fraction of the critical step (default 0.25, thesis App. A.1).
+    #[serde(default)]
+    pub safety_factor: Option<f64>,
+    /// Worker threads (0 = all cores).
+    #[serde(default)]
+    pub threads: usize,
+}
+
+/// Output cadence in steps (0 = never).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Thermo row every this many steps.
+    #[serde(default = "default_thermo")]
+    pub thermo_every: u64,
+    /// VTK snapshot every this many steps.
+    #[serde(default)]
+    pub vtk_every: u64,
+    /// LAMMPS-style particle dump every this many steps.
+    #[serde(default)]
+    pub dump_every: u64,
+    /// Contact-force dump every this many steps.
+    #[serde(default)]
+    pub contacts_every: u64,
+    /// Checkpoint every this many steps (one is always written at the end).
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+
+fn default_thermo() -> u64 {
+    100
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self { thermo_every: 100, vtk_every: 0, dump_every: 0, contacts_every: 0, checkpoint_every: 0 }
+    }
+}
+
+impl RunConfig {
+    /// Builds the simulation this config describes. `data` is the parsed data file of
+    /// `particles.source = "data"` (the caller reads `particles.path`; the engine does no file I/O
+    /// here), ignored for random insertion.
+    pub fn build(&self, data: Option<&DataFile>) -> Result<Simulation, DemError> {
+        let cfg = self;
+        if cfg.materials.is_empty() {
+            return Err(DemError::InvalidSetup(
+                "materials: at least one [[materials]] entry is required".into(),
+            ));
+        }
+        // Particles first (the skin default needs the largest diameter).
+        let mut specs: Vec<ParticleSpec> = Vec::new();
+        let mut fixed: Vec<bool> = Vec::new();
+        match &cfg.particles {
+            ParticleSource::Random {
+                seed,
+                classes,
+                app_a1_mean_diameter,
+                region_lo,
+                region_hi,
+                gap,
+                max_attempts,
+                velocity_scale,
+                species,
+            } => {
+                let classes = match (app_a1_mean_diameter, classes.is_empty()) {
+                    (Some(d), true) => problems::app_a1_size_classes(*d),
+                    (None, false) => classes.clone(),
+                    _ => {
+                        return Err(DemError::InvalidSetup(
+                            "particles: give exactly one of `classes` and `app_a1_mean_diameter`".into(),
+                        ));
+                    }
+                };
+                let lo = region_lo.unwrap_or(cfg.domain.lo);
+                let hi = region_hi.unwrap_or(cfg.domain.hi);
+                let placed = random_packing(&cfg.domain, lo, hi, &classes, *gap, *seed, *max_attempts)?;
+                let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed.wrapping_add(1));
+                for p in placed {
+                    let mut s = ParticleSpec::new(p.position, p.radius);
+                    s.species = *species;
+                    if *velocity_scale != 0.0 {
+                        s.velocity = [0, 1, 2].map(|_| velocity_scale * (2.0 * rng.random::<f64>() - 1.0));
+                    }
+                    specs.push(s);
+                    fixed.push(false);
+                }
+            }
+            ParticleSource::Data {
+                path,
+                length_scale,
+                velocity_scale,
+                spin_scale,
+                use_file_density,
+                density_scale,
+                fixed_types,
+            } => {
+                let data = data.ok_or_else(|| {
+                    DemError::InvalidSetup(format!(
+                        "particles.path: the data file {} was not read",
+                        path.display()
+                    ))
+                })?;
+                for a in &data.atoms {
+                    let mut s = ParticleSpec::new(
+                        a.position.map(|x| x * length_scale),
+                        0.5 * a.diameter * length_scale,
+                    );
+                    s.id = Some(a.id);
+                    s.velocity = a.velocity.map(|v| v * velocity_scale);
+                    s.spin = a.spin.map(|w| w * spin_scale);
+                    if *use_file_density {
+                        s.density = Some(a.density * density_scale);
+                    }
+                    let is_fixed = fixed_types.contains(&a.atom_type);
+                    if is_fixed {
+                        s.velocity = [0.0; 3];
+                        s.spin = [0.0; 3];
+                    }
+                    specs.push(s);
+                    fixed.push(is_fixed);
+                }
+            }
+        }
+        let dmax = specs.iter().map(|s| 2.0 * s.radius).fold(0.0, f64::max);
+        let skin = cfg.skin.unwrap_or(0.1 * dmax);
+        let sim_cfg = SimConfig {
+            domain: cfg.domain,
+            species: cfg.materials.clone(),
+            contact: cfg.contact,
+            gravity: cfg.gravity,
+            skin,
+            sort_interval: cfg.sort_interval,
+        };
+        let mut sim = Simulation::new(sim_cfg)?;
+        for w in &cfg.walls {
+            sim.add_wall(*w)?;
+        }
+        let fixed_group = if fixed.iter().any(|&f| f) {
+            Some(sim.add_group("fixed", Motion::Prescribed, [0.0; 3]))
+        } else {
+            None
+        };
+        for (mut s, f) in specs.into_iter().zip(fixed) {
+            if f {
+                s.group = fixed_group.expect("fixed group exists");
+            }
+            sim.add_particle(s)?;
+        }
+        match (cfg.run.time_step, cfg.run.safety_factor) {
+            (Some(dt), None) => sim.set_time_step(dt)?,
+            (None, sf) => {
+                sim.set_time_step_from_safety_factor(sf.unwrap_or(0.25))?;
+            }
+            (Some(_), Some(_)) => {
+                return Err(DemError::InvalidSetup(
+                    "run: give at most one of `time_step` and `safety_factor`".into(),
+                ));
+            }
+        }
+        Ok(sim)
+    }
+}
