@@ -9,6 +9,9 @@
 //! moves, f_R < 1 lags, f_R > 1 overshoots; the range accepted is (0, 2) (stable on a linear
 //! spring), usual values 0.1 … 1 (App. A.1 uses 1.0; the PFC3D manual suggests 0.5).
 //!
+//! The servo drives any rigid boundary group along a coordinate axis ([`Axis`]; z by default,
+//! as the plane-shear top layer and a ring-shear top plate need).
+//!
 //! # Arrangement (thesis Sec. 3.2.1, App. A.1)
 //! The top layer of boundary spheres moves rigidly in z as one free body (App. A.1 frees the
 //! top spheres in z and sets them all to their average velocity every step, which makes them
@@ -106,9 +109,37 @@ impl HertzPlane {
     }
 }
 
-/// State of the stress servo on the top layer (module documentation).
+/// A coordinate axis, the direction along which a servo moves its boundary group.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    /// x.
+    X,
+    /// y.
+    Y,
+    /// z (the plane-shear and ring-shear top plates).
+    #[default]
+    Z,
+}
+
+impl Axis {
+    /// Component index (0, 1, 2).
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+/// State of the stress servo on a rigid boundary group (module documentation): the group is
+/// pressed along −`axis` by the virtual servo wall and pushed along +`axis` by the flowing
+/// spheres, and moves along `axis` only.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StressServo {
+    /// The axis along which the group moves (z for the plane-shear cell's top layer).
+    pub axis: Axis,
     /// Gains.
     pub params: ServoParams,
     /// Applied vertical stress σ_a, Pa.
@@ -121,9 +152,9 @@ pub struct StressServo {
     pub wall: HertzPlane,
     /// Wall–layer overlap δ_w, m.
     pub wall_overlap: f64,
-    /// Layer velocity V_z, m/s.
+    /// Layer velocity along the axis, m/s.
     pub layer_velocity: f64,
-    /// Force of the flowing spheres on the layer at the last force pass, N (+z).
+    /// Force of the flowing spheres on the layer along +axis at the last force pass, N.
     pub layer_force: f64,
     /// Stress σ_m = F_w/A_h the servo wall measured at the last step, Pa.
     pub measured_stress: f64,
@@ -135,7 +166,8 @@ impl StressServo {
     /// A servo holding `applied_stress` (Pa) on the top layer of `layer_spheres` spheres of
     /// radius `radius`, total mass `layer_mass`, in a box of horizontal area `area`; `e_star`
     /// is the effective modulus of a sphere–plane contact. The wall starts at the overlap
-    /// carrying σ_a A_h, the layer at rest.
+    /// carrying σ_a A_h, the layer at rest. The servo acts along z; [`StressServo::along`]
+    /// chooses another axis.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         params: ServoParams,
@@ -150,6 +182,7 @@ impl StressServo {
         check_range("control.sigma_z", applied_stress, 0.0, f64::INFINITY, true, true)?;
         let wall = HertzPlane { spheres: layer_spheres as f64, e_star, radius };
         Ok(Self {
+            axis: Axis::Z,
             params,
             applied_stress,
             area,
@@ -163,12 +196,18 @@ impl StressServo {
         })
     }
 
-    /// Force of the wall on the layer, N (downwards positive).
+    /// The same servo acting along `axis` (the group's motion and the load it reads).
+    pub fn along(mut self, axis: Axis) -> Self {
+        self.axis = axis;
+        self
+    }
+
+    /// Force of the wall on the layer, N (along −axis positive).
     pub fn wall_force(&self) -> f64 {
         self.wall.force(self.wall_overlap)
     }
 
-    /// Sets the top group's velocity for the coming step and moves the servo wall (call before
+    /// Sets the group's velocity for the coming step and moves the servo wall (call before
     /// `Simulation::step`).
     pub fn before_step(&mut self, sim: &mut Simulation, top: GroupId) -> Result<(), DemError> {
         let dt = sim.time_step();
@@ -187,20 +226,22 @@ impl StressServo {
             self.wall.overlap_for(fa)
         };
         self.wall_overlap = if next > 0.0 { next } else { 0.5 * self.wall_overlap };
-        sim.set_group_velocity(top, [0.0, 0.0, self.half_velocity], [0.0; 3])
+        let mut velocity = [0.0; 3];
+        velocity[self.axis.index()] = self.half_velocity;
+        sim.set_group_velocity(top, velocity, [0.0; 3])
     }
 
     /// Reads the layer's new load and completes the layer's velocity (call after the step).
     pub fn after_step(&mut self, sim: &Simulation, top: GroupId) {
         let dt = sim.time_step();
-        self.layer_force = sim.group_load(top).force[2];
+        self.layer_force = sim.group_load(top).force[self.axis.index()];
         self.layer_velocity =
             self.half_velocity + 0.5 * dt * (self.layer_force - self.wall_force()) / self.layer_mass;
     }
 
     /// Records the layer load without moving anything (before the first servo step).
     pub fn observe(&mut self, sim: &Simulation, top: GroupId) {
-        self.layer_force = sim.group_load(top).force[2];
+        self.layer_force = sim.group_load(top).force[self.axis.index()];
     }
 }
 
@@ -219,5 +260,27 @@ mod tests {
         let fd = (h.force(d + e) - h.force(d - e)) / (2.0 * e);
         assert!((h.stiffness(d) / fd - 1.0).abs() < 1e-8);
         assert_eq!(h.overlap_for(0.0), 0.0);
+    }
+
+    #[test]
+    fn a_servo_along_x_moves_its_group_along_x_and_reads_the_x_load() {
+        use granflow_dem::{Domain, Material, Motion, ParticleSpec, SimConfig};
+        let domain = Domain { lo: [0.0; 3], hi: [0.4, 0.4, 0.4], periodic: [false; 3] };
+        let mut sim = Simulation::new(SimConfig::new(domain, Material::thesis_table_3_1(), 0.04)).unwrap();
+        let plate = sim.add_group("plate", Motion::Prescribed, [0.2, 0.2, 0.2]);
+        let mut s = ParticleSpec::new([0.2, 0.2, 0.2], 0.02);
+        s.group = plate;
+        sim.add_particle(s).unwrap();
+        sim.add_particle(ParticleSpec::new([0.239, 0.2, 0.2], 0.02)).unwrap();
+        sim.set_time_step(1e-6).unwrap();
+        sim.setup().unwrap();
+        let mut servo =
+            StressServo::new(ServoParams::default(), 1000.0, 0.01, 0.1, 1, 0.02, 1e9).unwrap().along(Axis::X);
+        servo.observe(&sim, plate);
+        // The free sphere at +x overlaps the plate sphere: it pushes the plate along −x.
+        assert!(servo.layer_force < 0.0, "{}", servo.layer_force);
+        servo.before_step(&mut sim, plate).unwrap();
+        let g = &sim.groups()[plate as usize];
+        assert!(g.velocity[0] < 0.0 && g.velocity[1] == 0.0 && g.velocity[2] == 0.0, "{:?}", g.velocity);
     }
 }

@@ -16,7 +16,9 @@ use crate::error::DemError;
 use crate::sim::{SavedState, Simulation};
 
 const MAGIC: &[u8; 8] = b"GFDEMCK1";
-const VERSION: u32 = 1;
+/// Format version: 2 since walls are saved with their shape (plane or cylinder); version-1
+/// checkpoints are refused with a message naming both versions.
+const VERSION: u32 = 2;
 
 #[derive(Serialize, Deserialize)]
 struct Payload {

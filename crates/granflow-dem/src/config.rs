@@ -17,7 +17,7 @@ use crate::material::Material;
 use crate::particles::ParticleSpec;
 use crate::problems;
 use crate::sim::{SimConfig, Simulation};
-use crate::wall::PlaneWall;
+use crate::wall::{CylinderWall, PlaneWall};
 
 /// The whole config file.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -42,6 +42,9 @@ pub struct RunConfig {
     /// Plane walls (`[[walls]]`).
     #[serde(default)]
     pub walls: Vec<PlaneWall>,
+    /// Cylindrical walls (`[[cylinders]]`), numbered after the plane walls.
+    #[serde(default)]
+    pub cylinders: Vec<CylinderWall>,
     /// Initial particles.
     pub particles: ParticleSource,
     /// Run length and time step.
@@ -271,6 +274,9 @@ impl RunConfig {
         let mut sim = Simulation::new(sim_cfg)?;
         for w in &cfg.walls {
             sim.add_wall(*w)?;
+        }
+        for c in &cfg.cylinders {
+            sim.add_wall(*c)?;
         }
         let fixed_group = if fixed.iter().any(|&f| f) {
             Some(sim.add_group("fixed", Motion::Prescribed, [0.0; 3]))

@@ -11,8 +11,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::vec3::Vec3;
 
-/// Index of a motion group.
-pub type GroupId = u16;
+/// Index of a motion group (32 bits: a body per group, as rigid clumps and boundary plates need,
+/// is not capped at 65,535).
+pub type GroupId = u32;
 
 /// How a group moves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

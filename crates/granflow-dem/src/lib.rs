@@ -1,6 +1,7 @@
-//! Discrete element engine: polydisperse spheres (rigid clumps next) with Hertz-Mindlin
-//! contacts, periodic boxes, plane walls and prescribed-motion groups — the engine under the
-//! shear cells of thesis Ch. 3.
+//! Discrete element engine: polydisperse spheres (rigid clumps next) with Hertz-Mindlin and
+//! linear contacts, periodic boxes, plane walls and prescribed-motion groups — the engine under
+//! the numerical experiments of `granflow-cells` (thesis Ch. 3). It knows nothing of
+//! experiments or constitutive models.
 //!
 //! # Module map
 //! | module | job |
@@ -8,15 +9,13 @@
 //! | [`material`] | species parameters and their mixing (thesis Eq. 3.2b) |
 //! | [`contact`] | contact laws: Hertz-Mindlin PFC form (Eq. 3.1–3.3), calibrated damping, LAMMPS Hooke |
 //! | [`particles`] | structure-of-arrays sphere columns |
-//! | [`domain`], [`wall`], [`group`] | box and periodicity, plane walls, motion groups |
+//! | [`domain`], [`wall`], [`group`] | box and periodicity, plane walls, motion groups (prescribed translation and rotation, recorded force and torque) |
 //! | [`neighbor`] | cell lists, Verlet skin, half pair list, fixed-order CSR |
-//! | [`sim`] | [`Simulation`]: time stepping, force pass, records, contact iteration |
+//! | [`sim`] | [`Simulation`]: time stepping, force pass, records, contact iteration (its files: see the module) |
+//! | [`config`] | the TOML config of a DEM box (`granflow dem run`) and the simulation it builds |
 //! | [`checkpoint`] | bit-exact save/restore |
-//! | [`cells`] | shear cells: the plane-shear cell of thesis Sec. 3.2 |
-//! | [`servo`] | stress control by the servo law of thesis Eq. 3.4 |
-//! | [`measure`] | slab stress (contact + kinetic), layer profiles, coordination, sliding |
-//! | [`steady`] | block averaging (Flyvbjerg–Petersen), steady-state detection |
 //! | [`insertion`] | random non-overlapping polydisperse packing |
+//! | [`problems`] | benchmark set-ups (LAMMPS chute, plane-shear-like box), App. A.1 size classes |
 //! | [`io`] | LAMMPS data files in; LAMMPS dumps, VTK, contact dumps out |
 //!
 //! # Quick start
@@ -57,4 +56,4 @@ pub use group::{GroupId, Load, Motion};
 pub use material::{Material, Mixing};
 pub use particles::{ParticleSpec, Particles};
 pub use sim::{ContactView, SimConfig, Simulation, Thermo, WallContactView};
-pub use wall::PlaneWall;
+pub use wall::{CylinderSide, CylinderWall, PlaneWall, Wall};

@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::group::GroupId;
 use crate::vec3::Vec3;
 
 /// Columns of all spheres (SI units).
@@ -18,7 +19,7 @@ pub struct Particles {
     /// Rigid body the sphere belongs to (its own id for a single sphere).
     pub body: Vec<u32>,
     /// Motion group index.
-    pub group: Vec<u16>,
+    pub group: Vec<GroupId>,
     /// Species (material) index.
     pub species: Vec<u16>,
     /// Radius R, m.
@@ -86,7 +87,7 @@ pub struct ParticleSpec {
     /// Species index into the material table.
     pub species: u16,
     /// Motion group (0 = the default free group).
-    pub group: u16,
+    pub group: GroupId,
     /// Initial velocity, m/s.
     pub velocity: Vec3,
     /// Initial angular velocity, rad/s.

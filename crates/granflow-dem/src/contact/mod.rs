@@ -1,5 +1,7 @@
-//! Contact laws: a contact = normal + damping + tangential pieces (the LAMMPS GRANULAR split),
-//! the same law for particle–particle and particle–wall contacts.
+//! Contact laws, the same law for particle–particle and particle–wall contacts. Each law is one
+//! fused kernel that computes the normal, damping and tangential forces together (docs/dem.md
+//! describes the three parts separately, as LAMMPS GRANULAR splits them; in the code they are
+//! not separate, composable pieces).
 //!
 //! * [`hertz`]: Hertz-Mindlin in the PFC3D form of thesis Eq. 3.1–3.2 with either the PFC viscous
 //!   damping of Eq. 3.3 or a damping calibrated so that a binary collision delivers the target

@@ -5,7 +5,7 @@ use crate::contact::{LawTable, PackedInput, PackedKernel, PairInput, PairOutput}
 use crate::group::{Load, Motion};
 use crate::lanes::{F2, F4, Lanes, VL, cross_l, unpack};
 use crate::neighbor;
-use crate::vec3::{Vec3, add, axpy, cross, dot, scale, sub};
+use crate::vec3::{Vec3, add, axpy, cross, scale, sub};
 
 use super::*;
 
@@ -77,16 +77,19 @@ impl Simulation {
             let i = wl.p[k] as usize;
             let w = &self.walls[wl.w[k] as usize];
             let x = p.position[i];
-            let dist = dot(sub(x, w.point), w.normal);
+            let gap = w.gap(x);
+            let dist = gap.distance;
             let ri = p.radius[i];
             let slot = &mut wl.slots[k];
             if dist >= ri {
                 *slot = ContactSlot::default();
                 continue;
             }
-            let n = scale(w.normal, -1.0);
+            let n = scale(gap.normal, -1.0);
             let om = p.spin[i];
-            let vrel = sub(add(p.velocity[i], cross(scale(om, ri), n)), w.velocity);
+            // The contact point on the wall surface (for a plane: the wall's velocity everywhere).
+            let cp = axpy(x, dist, n);
+            let vrel = sub(add(p.velocity[i], cross(scale(om, ri), n)), w.surface_velocity(cp));
             let inp = PairInput {
                 normal: n,
                 overlap: ri - dist,
@@ -102,9 +105,8 @@ impl Simulation {
             slot.state = IN_CONTACT | if out.sliding { SLIDING } else { 0 };
             let wlk = &mut self.wall_loads[wl.w[k] as usize];
             wlk.force = sub(wlk.force, out.force);
-            // Torque about the wall point of the reaction at the contact point.
-            let cp = axpy(x, dist, n);
-            let arm = self.cfg.domain.minimum_image(sub(cp, w.point));
+            // Torque about the wall's reference point of the reaction at the contact point.
+            let arm = self.cfg.domain.minimum_image(sub(cp, w.reference_point()));
             wlk.torque = sub(wlk.torque, cross(arm, out.force));
         }
         // Phase 3, per sphere: pair sum, then its wall contacts in list order; optionally the

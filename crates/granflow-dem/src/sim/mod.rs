@@ -59,8 +59,8 @@ use crate::error::{DemError, check_range};
 use crate::group::{Group, GroupId, Load, Motion};
 use crate::material::Material;
 use crate::particles::{ParticleSpec, Particles};
-use crate::vec3::{Vec3, axpy};
-use crate::wall::PlaneWall;
+use crate::vec3::Vec3;
+use crate::wall::Wall;
 
 /// State bit: the pair is in contact.
 const IN_CONTACT: u8 = 1;
@@ -107,7 +107,7 @@ pub struct Simulation {
     /// Sphere columns. Read freely; change positions/velocities only between steps (the engine
     /// notices moved particles through the skin check).
     pub particles: Particles,
-    walls: Vec<PlaneWall>,
+    walls: Vec<Wall>,
     wall_loads: Vec<Load>,
     groups: Vec<Group>,
     group_members: Vec<Vec<u32>>,
@@ -468,7 +468,7 @@ impl Simulation {
         let disp = par_split(cols, 4096, &|c: DriftCols<'_>| c.run(h, dt, g), Displacements::merge);
         self.move_prescribed(dt);
         for w in &mut self.walls {
-            w.point = axpy(w.point, dt, w.velocity);
+            w.advance(dt);
         }
         if self.needs_rebuild(self.displacements(disp)) {
             self.rebuild(true);

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::group::Motion;
 use crate::neighbor;
-use crate::vec3::{Vec3, dot, norm2, sub};
+use crate::vec3::{Vec3, norm2, sub};
 
 use super::*;
 
@@ -147,7 +147,7 @@ impl Simulation {
             .walls
             .iter()
             .zip(&self.wall_ref_points)
-            .map(|(w, r)| norm2(sub(w.point, *r)).sqrt())
+            .map(|(w, r)| norm2(sub(w.reference_point(), *r)).sqrt())
             .fold(0.0, f64::max);
         let largest = d.top[0].sqrt();
         if !self.walls.is_empty() && largest + wmax > skin {
@@ -190,7 +190,7 @@ impl Simulation {
         self.transfer_pair_history(&live);
         self.apply_wall_history(&walls_old);
         self.ref_positions = positions;
-        self.wall_ref_points = self.walls.iter().map(|w| w.point).collect();
+        self.wall_ref_points = self.walls.iter().map(|w| w.reference_point()).collect();
         self.list_valid = true;
         self.rebuilds += 1;
     }
@@ -280,7 +280,7 @@ impl Simulation {
         pl.shift = found.shift;
         pl.reset_outputs(pl.a.len());
         neighbor::pair_starts_into(p.len(), &pl.a, &mut pl.a_start);
-        // Wall candidates: centre within R + skin of the plane (particle order, then wall order).
+        // Wall candidates: centre within R + skin of the wall (particle order, then wall order).
         let wl = &mut self.wall_pairs;
         wl.p.clear();
         wl.w.clear();
@@ -289,7 +289,7 @@ impl Simulation {
                 continue;
             }
             for (wi, w) in self.walls.iter().enumerate() {
-                let d = dot(sub(*x, w.point), w.normal);
+                let d = w.gap(*x).distance;
                 if d < p.radius[k] + self.cfg.skin {
                     wl.p.push(k as u32);
                     wl.w.push(wi as u16);

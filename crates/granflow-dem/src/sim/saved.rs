@@ -10,7 +10,7 @@ use crate::group::{Group, Load};
 use crate::material::Material;
 use crate::particles::Particles;
 use crate::vec3::Vec3;
-use crate::wall::PlaneWall;
+use crate::wall::Wall;
 
 use super::*;
 
@@ -68,7 +68,7 @@ impl SavedConfig {
 pub(crate) struct SavedState {
     pub cfg: SavedConfig,
     pub particles: Particles,
-    pub walls: Vec<PlaneWall>,
+    pub walls: Vec<Wall>,
     pub wall_loads: Vec<Load>,
     pub groups: Vec<Group>,
     pub dt: f64,
@@ -150,13 +150,13 @@ impl Simulation {
                 return Err(DemError::Checkpoint("reference positions do not match the particles".into()));
             }
             // Rebuild exactly the list that was in use: from the positions it was built from.
-            let cur_walls: Vec<Vec3> = sim.walls.iter().map(|w| w.point).collect();
+            let cur_walls: Vec<Vec3> = sim.walls.iter().map(|w| w.reference_point()).collect();
             for (w, r) in sim.walls.iter_mut().zip(&s.wall_ref_points) {
-                w.point = *r;
+                w.set_reference_point(*r);
             }
             sim.build_lists(&s.ref_positions);
             for (w, c) in sim.walls.iter_mut().zip(cur_walls) {
-                w.point = c;
+                w.set_reference_point(c);
             }
             let ids = &sim.particles.id;
             let keys: Vec<u64> = sim

@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::vec3::{norm2, sub};
+use crate::wall::PlaneWall;
 
 use crate::contact::HookeParams;
 use rand::{RngExt, SeedableRng};

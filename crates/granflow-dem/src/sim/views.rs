@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::contact::{ContactKernel, LawTable};
 use crate::neighbor;
-use crate::vec3::{Vec3, add, axpy, dot, norm2, scale, sub};
+use crate::vec3::{Vec3, add, axpy, norm2, scale, sub};
 
 use super::*;
 
@@ -116,7 +116,8 @@ impl Simulation {
         (0..wl.slots.len()).filter(move |&k| wl.slots[k].state & IN_CONTACT != 0).map(move |k| {
             let i = wl.p[k] as usize;
             let w = &self.walls[wl.w[k] as usize];
-            let dist = dot(sub(p.position[i], w.point), w.normal);
+            let gap = w.gap(p.position[i]);
+            let dist = gap.distance;
             let s = &wl.slots[k];
             let overlap = p.radius[i] - dist;
             let entry = p.species[i] as usize * self.walls.len() + wl.w[k] as usize;
@@ -124,7 +125,7 @@ impl Simulation {
                 index: i,
                 id: p.id[i],
                 wall: wl.w[k] as usize,
-                branch: scale(w.normal, -dist),
+                branch: scale(gap.normal, -dist),
                 overlap,
                 force: s.force,
                 normal_force: s.normal_force,

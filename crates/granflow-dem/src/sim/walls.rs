@@ -1,22 +1,18 @@
 //! Walls: adding them, their motion and the loads they carry.
 
 use crate::contact::{LawTable, WallContactSpec};
-use crate::error::{DemError, check_range};
+use crate::error::DemError;
 use crate::group::Load;
-use crate::vec3::{Vec3, norm2, scale};
-use crate::wall::PlaneWall;
+use crate::vec3::Vec3;
+use crate::wall::Wall;
 
 use super::*;
 
 impl Simulation {
-    /// Adds an infinite plane wall; returns its index.
-    pub fn add_wall(&mut self, mut wall: PlaneWall) -> Result<usize, DemError> {
-        let l = norm2(wall.normal).sqrt();
-        if l.is_nan() || l <= 0.0 || !l.is_finite() {
-            return Err(DemError::InvalidSetup("wall.normal must be a non-zero finite vector".into()));
-        }
-        check_range("wall.friction", wall.friction, 0.0, f64::INFINITY, false, true)?;
-        wall.normal = scale(wall.normal, 1.0 / l);
+    /// Adds a wall (a [`crate::PlaneWall`], a [`crate::CylinderWall`] or a [`Wall`]); returns its
+    /// index. Directions are normalised; errors name the bad field.
+    pub fn add_wall(&mut self, wall: impl Into<Wall>) -> Result<usize, DemError> {
+        let wall = wall.into().validated()?;
         self.walls.push(wall);
         self.wall_loads.push(Load::default());
         self.rebuild_law()?;
@@ -26,16 +22,17 @@ impl Simulation {
     }
 
     /// The walls.
-    pub fn walls(&self) -> &[PlaneWall] {
+    pub fn walls(&self) -> &[Wall] {
         &self.walls
     }
 
     /// Sets a wall's translation velocity.
     pub fn set_wall_velocity(&mut self, wall: usize, velocity: Vec3) {
-        self.walls[wall].velocity = velocity;
+        self.walls[wall].set_velocity(velocity);
     }
 
-    /// Force (and torque about the wall point) that the spheres exerted on a wall at the last pass.
+    /// Force (and torque about the wall's reference point: a plane's point, a point on a
+    /// cylinder's axis) that the spheres exerted on a wall at the last pass.
     pub fn wall_load(&self, wall: usize) -> Load {
         self.wall_loads[wall]
     }
@@ -44,7 +41,7 @@ impl Simulation {
         let specs: Vec<WallContactSpec> = self
             .walls
             .iter()
-            .map(|w| WallContactSpec { material: w.material, friction: w.friction })
+            .map(|w| WallContactSpec { material: w.material(), friction: w.friction() })
             .collect();
         self.law = LawTable::build(&self.cfg.contact, &self.cfg.species, &specs)?;
         Ok(())
