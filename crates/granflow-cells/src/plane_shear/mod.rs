@@ -81,6 +81,7 @@ mod record;
 mod setup;
 mod summary;
 
+pub use crate::driver::{Phase, Progress};
 pub use config::*;
 use record::*;
 use setup::*;
@@ -94,35 +95,6 @@ use granflow_dem::checkpoint;
 use granflow_dem::error::DemError;
 use granflow_dem::group::GroupId;
 use granflow_dem::sim::Simulation;
-
-/// Phase of the experiment.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Phase {
-    /// Random generation at half size and growth (App. A.1 `ini rad mult 2`).
-    Growth,
-    /// Consolidation under σz.
-    Consolidation,
-    /// Bottom velocity raised in increments.
-    Ramp,
-    /// Full bottom velocity.
-    Shearing,
-    /// Steady state measured (or the longest shearing time reached).
-    Done,
-}
-
-impl Phase {
-    /// Name as in the config and the CSV.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Phase::Growth => "growth",
-            Phase::Consolidation => "consolidation",
-            Phase::Ramp => "ramp",
-            Phase::Shearing => "shearing",
-            Phase::Done => "done",
-        }
-    }
-}
 
 macro_rules! observables {
     ($( $(#[$doc:meta])* $name:ident ),* $(,)?) => {
@@ -246,19 +218,6 @@ pub struct PlaneShearCell {
     state: CellState,
 }
 
-/// Where a run stands.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Progress {
-    /// Current phase.
-    pub phase: Phase,
-    /// Engine steps done.
-    pub step: u64,
-    /// Estimated total steps (grows if the steady state takes longer than the minimum).
-    pub estimated_total_steps: u64,
-    /// Time since the start of shearing (negative before), s.
-    pub shear_time: f64,
-}
-
 impl PlaneShearCell {
     /// The config the cell was built from.
     pub fn config(&self) -> &PlaneShearConfig {
@@ -309,6 +268,34 @@ impl PlaneShearCell {
         let (state, extra): (CellState, Vec<u8>) = postcard::from_bytes(&blob)
             .map_err(|e| DemError::Checkpoint(format!("plane-shear state: {e}")))?;
         Ok((Self { sim, state }, extra))
+    }
+}
+
+impl crate::driver::Experiment for PlaneShearCell {
+    type Summary = Summary;
+
+    fn progress(&self) -> Progress {
+        PlaneShearCell::progress(self)
+    }
+
+    fn is_finished(&self) -> bool {
+        PlaneShearCell::is_finished(self)
+    }
+
+    fn advance(&mut self, max_steps: u64) -> Result<(), DemError> {
+        PlaneShearCell::advance(self, max_steps)
+    }
+
+    fn summary(&self) -> Result<Summary, DemError> {
+        PlaneShearCell::summary(self)
+    }
+
+    fn to_checkpoint(&self, extra: &[u8]) -> Result<Vec<u8>, DemError> {
+        PlaneShearCell::to_checkpoint(self, extra)
+    }
+
+    fn from_checkpoint(bytes: &[u8]) -> Result<(Self, Vec<u8>), DemError> {
+        PlaneShearCell::from_checkpoint(bytes)
     }
 }
 

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
+use granflow_cells::driver::{self, DriverOptions};
 use granflow_cells::plane_shear::{Observables, Phase, PlaneShearCell, PlaneShearConfig, Summary};
 use granflow_plot::{Figure, Legend, Marker, Panel, Series};
 
@@ -59,18 +60,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// What the CLI keeps in the checkpoint besides the cell: wall seconds of earlier runs.
 #[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
-struct Extra {
+struct RunClock {
     wall_seconds: f64,
 }
 
 fn run_in_pool(cfg: &PlaneShearConfig, args: &Args) -> anyhow::Result<()> {
     let out = &args.out;
     let ck_path = out.join("checkpoint.bin");
-    let (mut cell, extra) = if args.resume {
+    let (mut cell, clock) = if args.resume {
         let bytes =
             std::fs::read(&ck_path).with_context(|| format!("--resume: reading {}", ck_path.display()))?;
         let (mut cell, blob) = PlaneShearCell::from_checkpoint(&bytes)?;
-        let extra: Extra = postcard::from_bytes(&blob).context("decoding the checkpoint's run data")?;
+        let clock: RunClock = postcard::from_bytes(&blob).context("decoding the checkpoint's run data")?;
         let mut saved = cell.config().clone();
         saved.shear.min_shear_time = cfg.shear.min_shear_time;
         saved.shear.min_average_time = cfg.shear.min_average_time;
@@ -83,9 +84,9 @@ fn run_in_pool(cfg: &PlaneShearConfig, args: &Args) -> anyhow::Result<()> {
             );
         }
         cell.set_run_length(&cfg.shear)?;
-        (cell, extra)
+        (cell, clock)
     } else {
-        (PlaneShearCell::new(cfg.clone())?, Extra::default())
+        (PlaneShearCell::new(cfg.clone())?, RunClock::default())
     };
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
@@ -100,26 +101,27 @@ fn run_in_pool(cfg: &PlaneShearConfig, args: &Args) -> anyhow::Result<()> {
         b
     };
     let t0 = Instant::now();
-    let mut last_ck = cell.sim.step_count();
-    while !cell.is_finished() {
-        cell.advance(1000)?;
-        let p = cell.progress();
-        bar.set_length(p.estimated_total_steps);
-        bar.set_position(p.step);
-        bar.set_prefix(p.phase.name());
-        if p.shear_time >= 0.0 {
-            bar.set_message(format!("shearing {:.3} s", p.shear_time));
-        }
-        if args.checkpoint_every > 0 && p.step >= last_ck + args.checkpoint_every {
-            last_ck = p.step;
-            let e = Extra { wall_seconds: extra.wall_seconds + t0.elapsed().as_secs_f64() };
-            save_checkpoint(out, &cell, &e)?;
-            write_timeseries(out, &cell)?;
-        }
-    }
+    let options = DriverOptions { chunk_steps: 1000, checkpoint_every: args.checkpoint_every };
+    driver::run(
+        &mut cell,
+        &options,
+        |p| {
+            bar.set_length(p.estimated_total_steps);
+            bar.set_position(p.step);
+            bar.set_prefix(p.phase.name());
+            if p.shear_time >= 0.0 {
+                bar.set_message(format!("shearing {:.3} s", p.shear_time));
+            }
+        },
+        |cell: &PlaneShearCell| -> anyhow::Result<()> {
+            let e = RunClock { wall_seconds: clock.wall_seconds + t0.elapsed().as_secs_f64() };
+            save_checkpoint(out, cell, &e)?;
+            write_timeseries(out, cell)
+        },
+    )?;
     bar.finish_and_clear();
     let this_run = t0.elapsed().as_secs_f64();
-    let total = Extra { wall_seconds: extra.wall_seconds + this_run };
+    let total = RunClock { wall_seconds: clock.wall_seconds + this_run };
     save_checkpoint(out, &cell, &total)?;
     let summary = cell.summary()?;
     write_timeseries(out, &cell)?;
@@ -141,8 +143,8 @@ fn run_in_pool(cfg: &PlaneShearConfig, args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn save_checkpoint(out: &Path, cell: &PlaneShearCell, extra: &Extra) -> anyhow::Result<()> {
-    let blob = postcard::to_allocvec(extra).context("encoding run data")?;
+fn save_checkpoint(out: &Path, cell: &PlaneShearCell, clock: &RunClock) -> anyhow::Result<()> {
+    let blob = postcard::to_allocvec(clock).context("encoding run data")?;
     atomic_write(&out.join("checkpoint.bin"), &cell.to_checkpoint(&blob)?)
 }
 
