@@ -1,6 +1,11 @@
 //! `granflow dem bench` run as a user runs it: its JSON line, and its state fingerprint as the
 //! check that the thread count does not change the numbers (docs/dem.md, "Threads and
 //! determinism").
+//!
+//! The shear-cell problem has 912 spheres, fewer than one force-pass chunk (2048 spheres,
+//! docs/dem.md), so this checks that `--threads` reaches the engine and the fingerprint, not the
+//! chunked force sums; those are checked with three chunks and contacts across their borders by
+//! granflow-dem's `tests/restart.rs` (`same_seed_same_numbers_for_one_and_two_threads`).
 
 use std::process::Command;
 

@@ -10,7 +10,7 @@
 //!   shift vectors. (The history is keyed by the unordered pair of ids; see `sim`.)
 //! * Pairs are produced in particle order, block by block in parallel and concatenated in block
 //!   order, so the list (and everything summed over it) is identical for any thread count.
-//! * [`pair_starts_into`] gives each particle's range of pairs as `a`.
+//! * `pair_starts_into` gives each particle's range of pairs as `a`.
 
 use rayon::prelude::*;
 

@@ -3,13 +3,24 @@
 //! walls, random stream included); the same set-up gives the same numbers for 1 and 2 threads.
 
 use granflow_dem::insertion::{SizeClass, random_packing};
-use granflow_dem::{Domain, Material, Motion, ParticleSpec, PlaneWall, SimConfig, Simulation, checkpoint};
+use granflow_dem::{
+    Domain, FORCE_CHUNK, Material, Motion, ParticleSpec, PlaneWall, SimConfig, Simulation, checkpoint,
+};
 use rand::RngExt;
 
 fn build(seed: u64) -> Simulation {
-    let (lx, ly, lz) = (0.25, 0.25, 0.3);
+    build_tiled(seed, 1)
+}
+
+/// The set-up of `build`, `tiles` × `tiles` times as wide in x and y (same heights and packing
+/// density): 280 tiles² spheres.
+fn build_tiled(seed: u64, tiles: usize) -> Simulation {
+    let t = tiles as f64;
+    let (lx, ly, lz) = (0.25 * t, 0.25 * t, 0.3);
     let domain = Domain { lo: [0.0; 3], hi: [lx, ly, lz], periodic: [true, true, false] };
-    let classes = [SizeClass { diameter: 0.02, count: 120 }, SizeClass { diameter: 0.03, count: 60 }];
+    let n2 = tiles * tiles;
+    let classes =
+        [SizeClass { diameter: 0.02, count: 120 * n2 }, SizeClass { diameter: 0.03, count: 60 * n2 }];
     let placed =
         random_packing(&domain, [0.0, 0.0, 0.026], [lx, ly, 0.13], &classes, 0.0, seed, 100_000).unwrap();
     // A soft material keeps the contact time long enough for many collisions in a short test.
@@ -21,8 +32,8 @@ fn build(seed: u64) -> Simulation {
     let mut sim = Simulation::new(cfg).unwrap();
     // A rough base layer moving in x (prescribed group) and a lid wall moving down.
     let base = sim.add_group("base", Motion::Prescribed, [lx / 2.0, ly / 2.0, 0.01]);
-    for i in 0..10 {
-        for j in 0..10 {
+    for i in 0..10 * tiles {
+        for j in 0..10 * tiles {
             let mut s =
                 ParticleSpec::new([(i as f64 + 0.5) * 0.025, (j as f64 + 0.5) * 0.025, 0.0125], 0.0125);
             s.group = base;
@@ -91,20 +102,34 @@ fn truncated_checkpoint_is_an_error() {
     assert!(err.to_string().contains("truncated"), "{err}");
 }
 
+/// The thread count must not change a bit, with the force pass split into several chunks (each
+/// summed on its own, the contributions across chunk borders added afterwards in chunk order) so
+/// that 2 threads really run chunks side by side and the cross-chunk sums are exercised.
 #[test]
 fn same_seed_same_numbers_for_one_and_two_threads() {
-    let run = |threads: usize, seed: u64| -> Vec<u64> {
+    let run = |threads: usize, seed: u64| -> (Vec<u64>, usize, usize) {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let mut s = build(seed);
-            s.run(800).unwrap();
-            fingerprint(&s)
+            // 16 tiles of the small set-up: 4480 spheres, three chunks.
+            let mut s = build_tiled(seed, 4);
+            let mut across = 0;
+            for _ in 0..800 {
+                s.step().unwrap();
+                // Chunk c holds the spheres c·FORCE_CHUNK .. in the force pass's order, the order
+                // of the indices that `contacts` reports.
+                across += s.contacts().filter(|c| c.index_a / FORCE_CHUNK != c.index_b / FORCE_CHUNK).count();
+            }
+            (fingerprint(&s), s.particles.len(), across)
         })
     };
-    let one = run(1, 4);
-    assert_eq!(one, run(1, 4), "same seed, same thread count");
-    assert_eq!(one, run(2, 4), "thread count must not change the results");
-    assert_ne!(one, run(1, 5), "a different seed gives a different packing");
+    let (one, n, across) = run(1, 4);
+    let chunks = n.div_ceil(FORCE_CHUNK);
+    println!("{n} spheres, {chunks} force chunks, {across} contact-steps across chunk borders");
+    assert!(chunks >= 3, "{n} spheres make {chunks} force chunks of {FORCE_CHUNK}; the test needs several");
+    assert!(across > 1000, "contacts across chunk borders must occur ({across} contact-steps)");
+    assert_eq!(one, run(1, 4).0, "same seed, same thread count");
+    assert_eq!(one, run(2, 4).0, "thread count must not change the results");
+    assert_ne!(one, run(1, 5).0, "a different seed gives a different packing");
 }
 
 /// Contact history must follow the spheres through re-sorting of the columns: the same run with

@@ -247,6 +247,31 @@ fn continuation_reaches_cases_the_direct_solve_misses() {
     assert_eq!(r.report.continuation_parameter, Some("angle"));
     assert!(r.report.continuation_steps > 0);
     let prof = r.profile().unwrap();
-    // Steeper than 26°: faster (Table 6.4 at 26° has û(1) = 6.44).
-    assert!(prof.surface_velocity_hat() > 6.44, "{}", prof.surface_velocity_hat());
+    // Steeper is faster: the surface velocity at 29° exceeds that of the same case at 26°, both
+    // solved here (the thesis gives no numeric û(1) to compare with: see the regression test below).
+    let at_26 = solved(&thesis_case("6.4")).profile().unwrap().surface_velocity_hat();
+    assert!(
+        prof.surface_velocity_hat() > at_26,
+        "û(1) at 29° = {} is not above û(1) at 26° = {at_26}",
+        prof.surface_velocity_hat()
+    );
+}
+
+/// Regression value from granflow itself, NOT a thesis number: û(1) of Table 6.4 (θ = 26°,
+/// N = 40, h = 39) as this solver computed it (docs/incline.md, "Results for the thesis cases":
+/// 6.445). The thesis prints no numeric profile (Fig. 6.8, the comparison with Silbert et al. 2001,
+/// survives only as its caption, Table 6.4 lists parameters only, and Sec. 6.4.2.3.1 describes the
+/// profiles in words), so no independent value exists; this guards against unnoticed changes of
+/// the solution, not for agreement with the thesis.
+/// Band: ±5e-4, the rounding of the four printed digits.
+const GRANFLOW_REGRESSION_SURFACE_VELOCITY_TABLE_6_4: f64 = 6.445;
+
+#[test]
+fn table_6_4_surface_velocity_matches_granflows_own_regression_value() {
+    let u1 = solved(&thesis_case("6.4")).profile().unwrap().surface_velocity_hat();
+    assert!(
+        (u1 - GRANFLOW_REGRESSION_SURFACE_VELOCITY_TABLE_6_4).abs() <= 5e-4,
+        "Table 6.4 û(1) = {u1}: changed from granflow's own earlier result \
+         {GRANFLOW_REGRESSION_SURFACE_VELOCITY_TABLE_6_4} (a regression value, not a thesis number)"
+    );
 }

@@ -14,11 +14,14 @@
 //! agreement the thesis's figure can support, so the test asserts |log10(Sa⁻¹_KT/Sa⁻¹_DEM)| ≤ 0.1.
 //! Nothing is fitted here.
 //!
-//! **Result** (this implementation, independently reproduced with a separate Python evaluation of
-//! Eq. 6.2): KT is above every point: +3.5 % (B) and +0.7 % (C) at σz ≈ 1 kPa, +14.9 % (D),
-//! +12.4 % (E), +11.3 % (F) at σz ≈ 25 kPa (+3.2 % for the experiment A). Kinetic theory has no
-//! stress-level dependence at fixed e, while the DEM's Sa⁻¹ at e ≈ 0.99 falls by ~10 % from 1 to
-//! 25 kPa. With the DEM's own ε = 0.75 the theory would be 17–28 % *below* the points.
+//! **Result** (this implementation; reproduced independently, with Eq. 6.2 and Table 4.1 typed
+//! from the thesis, by `validation/table_4_1_kinetic_theory.py`, standard library only: run
+//! `python3 validation/table_4_1_kinetic_theory.py` from the repository root; see
+//! `validation/README.md`): KT is above every point: +3.5 % (B) and +0.7 % (C) at σz ≈ 1 kPa,
+//! +14.9 % (D), +12.4 % (E), +11.3 % (F) at σz ≈ 25 kPa (+3.2 % for the experiment A). Kinetic
+//! theory has no stress-level dependence at fixed e, while the DEM's Sa⁻¹ at e ≈ 0.99 falls by
+//! ~10 % from 1 to 25 kPa. With the DEM's own ε = 0.75 the theory would be 17–28 % *below* the
+//! points.
 
 mod common;
 

@@ -163,7 +163,7 @@ pub(crate) fn prefetch<T>(x: &T) {
 
 /// Particles per force-pass chunk. Fixed, never derived from the thread count: the chunks
 /// define the order of every force sum (see `force_pass_with`).
-pub(crate) const CHUNK: usize = 2048;
+pub(crate) const CHUNK: usize = super::FORCE_CHUNK;
 
 /// How many pairs ahead the distance sweep of the force pass prefetches partner positions.
 pub(crate) const AHEAD: usize = 12;

@@ -62,6 +62,12 @@ use crate::particles::{ParticleSpec, Particles};
 use crate::vec3::Vec3;
 use crate::wall::Wall;
 
+/// Spheres per force-pass chunk: the force pass works on fixed chunks of this many consecutive
+/// spheres, whatever the number of threads, so the summation order (and every result) does not
+/// depend on the thread count (docs/dem.md, "Threads and determinism"). A test of thread
+/// independence must span several chunks.
+pub const FORCE_CHUNK: usize = 2048;
+
 /// State bit: the pair is in contact.
 const IN_CONTACT: u8 = 1;
 /// State bit: the contact slid this step.

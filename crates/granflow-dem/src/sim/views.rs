@@ -12,7 +12,8 @@ use super::*;
 /// (Σ f ⊗ l / V), coordination numbers and sliding fractions.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactView {
-    /// Current index of `a` in the particle columns.
+    /// Index of `a` in the particle columns at the last force pass (the current index until the
+    /// next step re-sorts).
     pub index_a: usize,
     /// Current index of `b`.
     pub index_b: usize,

@@ -11,15 +11,18 @@
 //! (Eq. 6.8a–b) and T = β1 (g2/g5)(γ̇d)² (Eq. 6.14). The coefficients are
 //!
 //! - β1 = 1 + m4 exp((e* − e)/m5)/(m1 + m2 (γ̇d)^{m3}) for e < e*, 1 for e ≥ e* (Eq. 6.15, with the
-//!   switch max(0, (e*−e)/|e*−e|) read as 1 for e < e* and 0 for e ≥ e*: READING.md #6; the model is
-//!   discontinuous at e = e* and is not smoothed); γ̇d in m/s, as in the thesis;
-//! - F1 the smallest root in (0, 1) of Eq. 6.16 (READING.md #7: the physical branch connected to
-//!   F1 → 0 as γ̇d → 0), found by a bracketing scan and refined to machine precision;
+//!   switch max(0, (e*−e)/|e*−e|) read as 1 for e < e* and 0 for e ≥ e*: docs/thesis-conventions.md,
+//!   "The β1 switch at e = e*"; the model is discontinuous at e = e* and is not smoothed); γ̇d in
+//!   m/s, as in the thesis;
+//! - F1 the smallest root in (0, 1) of Eq. 6.16 (the physical branch connected to F1 → 0 as
+//!   γ̇d → 0: docs/thesis-conventions.md, "The root of Eq. 6.16 for F1"), found by a bracketing
+//!   scan and refined to machine precision;
 //! - e_cs = min(e*, (1 − F1)/(v_s − min(v_s, v_s*) F1) − 1) (Eq. 6.12b);
 //! - β2 = (1 − F1) 10^{(e − e_cs)/λ} (Eq. 6.9e);
 //! - β3 from Eq. 6.17.
 //!
-//! For e ≥ e* the flow is purely collisional: F1 = 1, β1 = 1, β2 = 0, β3 = 1 (READING.md #8).
+//! For e ≥ e* the flow is purely collisional: F1 = 1, β1 = 1, β2 = 0, β3 = 1 (Sec. 6.3.2;
+//! docs/thesis-conventions.md, "Purely collisional states, e ≥ e*").
 //!
 //! Derivatives: F1 is an implicit function of (e, γ̇d); its derivatives come from
 //! `num_dual::implicit_derivative` applied to the same residual code, so every output carries
@@ -27,7 +30,7 @@
 //!
 //! Parameters follow the equations: Γ and λ of the CSL (Eq. 6.7, 6.9e) are kept separate from e*
 //! and m5 of Eq. 6.15 (the thesis's MATLAB code writes e* and m5 in place of Γ and λ; in every
-//! thesis parameter set they are equal: READING.md #4).
+//! thesis parameter set they are equal: docs/thesis-conventions.md, "Γ, λ and e*, m5 in App. B").
 
 use num_dual::{Dual, Dual64, implicit_derivative};
 use serde::{Deserialize, Serialize};
@@ -198,7 +201,7 @@ impl StressCoefficient {
 
     /// The smallest root F1 ∈ (0, 1) of Eq. 6.16 at (e, γ̇d) for e < e*, in f64.
     ///
-    /// The residual G(F1) = RHS − β1 is −β1 < 0 as F1 → 0⁺. A scan over [`f1_grid`] finds the
+    /// The residual G(F1) = RHS − β1 is −β1 < 0 as F1 → 0⁺. A scan over `f1_grid` finds the
     /// first sign change; where G rises to a local maximum between grid points and falls again
     /// (a pair of close roots) the maximum is located by golden-section search. The bracket is
     /// refined by bisection to machine precision. Errors when X ≤ 0 (Eq. 6.16 not real) or F1 → 1
@@ -314,7 +317,7 @@ impl StressCoefficient {
         check_flow_inputs(shear_velocity, density)?;
         let (e, gd) = (void_ratio.re(), shear_velocity.re());
         if e >= self.random_loose_void_ratio {
-            // Pure kinetic theory (READING.md #8); e_cs takes the bound e* of Eq. 6.12b.
+            // Pure kinetic theory (Sec. 6.3.2); e_cs takes the bound e* of Eq. 6.12b.
             return Ok(StressCoefficients {
                 beta1: D::one(),
                 beta2: D::zero(),
@@ -337,7 +340,8 @@ impl StressCoefficient {
     /// Stress coefficients at (e, γ̇d, ρ) given the real part `f1_re` of a root of Eq. 6.16 (from
     /// [`Self::collisional_fraction_f64`] or [`Self::collisional_fraction_with_hint`]), with exact
     /// derivatives through the implicit F1 (`num_dual::implicit_derivative` of the same residual).
-    /// For e ≥ e* the flow is purely collisional and `f1_re` is ignored (READING.md #8).
+    /// For e ≥ e* the flow is purely collisional and `f1_re` is ignored (Sec. 6.3.2;
+    /// docs/thesis-conventions.md, "Purely collisional states, e ≥ e*").
     ///
     /// No validation and no finiteness checks: for callers (such as the inclined-flow solver) that
     /// validated the model once and check the outputs themselves; [`Self::coefficients`] is the
@@ -383,7 +387,8 @@ impl StressCoefficient {
     /// (e.g. the root at the same place in the previous Newton iterate of a flow solver).
     ///
     /// Newton's method in y = ln F1 from the hint, accepted only while G' > 0 and X > 0: G(F1) =
-    /// RHS − β1 starts at −β1 < 0 and crosses upward at the smallest root (READING.md #7), so an
+    /// RHS − β1 starts at −β1 < 0 and crosses upward at the smallest root (docs/thesis-conventions.md,
+    /// "The root of Eq. 6.16 for F1"), so an
     /// iteration that stays where G rises and converges lands on an upward crossing. That is the
     /// smallest root unless an earlier pair of roots lies below it; callers that need the
     /// guarantee verify with [`Self::collisional_fraction_f64`] (the bracketing scan), which is
@@ -478,17 +483,19 @@ mod tests {
 
     #[test]
     fn smallest_roots_match_an_independent_fine_scan() {
-        // Reference roots from a separate implementation of Eq. 6.16 (Python, 2·10⁵-point scan of
-        // (0, 1) at step 5e-6, Table 6.3, ρ = 1095 kg/m³): first sign change of RHS − β1.
+        // Reference roots from a separate implementation of Eq. 6.16, typed from the thesis:
+        // `python3 validation/stress_coefficient_f1_roots.py` (2·10⁵-point scan of (0, 1) at step
+        // 5e-6, then bisection to 1e-15; Table 6.3, ρ = 1095 kg/m³), printed to eight decimals,
+        // hence a band of 1e-8.
         let m = table_6_3();
         for (e, gd, root) in [
-            (0.65, 0.0247, 0.019765),
-            (0.70, 0.0247, 0.00033),
-            (0.75, 0.0247, 0.000645),
-            (0.8, 0.0247, 0.04282),
+            (0.65, 0.0247, 0.01976274),
+            (0.70, 0.0247, 0.00032597),
+            (0.75, 0.0247, 0.00064223),
+            (0.8, 0.0247, 0.04281961),
         ] {
             let f1 = m.collisional_fraction_f64(e, gd, RHO).unwrap();
-            assert!((f1 - root).abs() <= 5e-6, "e = {e}, γ̇d = {gd}: F1 = {f1}, reference {root}");
+            assert!((f1 - root).abs() <= 1e-8, "e = {e}, γ̇d = {gd}: F1 = {f1}, reference {root}");
             let g = m.f1_eval(f1, e, gd, RHO).residual;
             assert!(g.abs() < 1e-9, "residual {g}");
         }
@@ -496,7 +503,7 @@ mod tests {
 
     #[test]
     fn collisional_limit_is_pure_kinetic_theory() {
-        // READING.md #8: e ≥ e* ⇒ F1 = 1, β1 = 1, β2 = 0, β3 = 1 and the stresses of Lun et al.
+        // Sec. 6.3.2: e ≥ e* ⇒ F1 = 1, β1 = 1, β2 = 0, β3 = 1 and the stresses of Lun et al.
         let m = table_6_3();
         for &(e, gd) in &[(0.85, 0.3), (0.9, 1.0), (1.2, 10.0)] {
             let s = m.state(e, gd, RHO).unwrap();
