@@ -5,14 +5,18 @@
 # 1 and 2 workers (LAMMPS: MPI ranks; granflow: threads). Runs alternate between the codes and
 # repeat REPS times; the table gives the fastest run and the spread (slowest/fastest).
 #
-# Usage: bench/lammps/compare.sh            (env: REPS=3 STEPS=1000 DATA=path/to/data.chute.gz;
-#        GF=path/to/granflow runs that binary instead of building this checkout's)
+# Usage: DATA=path/to/data.chute.gz bench/lammps/compare.sh   (env: REPS=3 STEPS=1000; DATA is
+#        LAMMPS's bench/data.chute (gzipped or not), with LAMMPS's bench/in.chute beside it;
+#        neither is shipped with granflow; GF=path/to/granflow runs that binary instead of
+#        building this checkout's)
+# The Hertz rows compare different dashpots (granflow: PFC form of thesis Eq. 3.3; LAMMPS:
+# damping tsuji): see docs/dem.md, "Performance".
 # Needs: lmp (Debian package lammps), mpirun (for 2 ranks), python3, cargo.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 REPS=${REPS:-3}
 STEPS=${STEPS:-1000}
-DATA=${DATA:-../shared/bench/lammps-chute/data.chute.gz}
+DATA=${DATA:-}
 [ -f "$DATA" ] || { echo "data file $DATA not found (set DATA=)" >&2; exit 1; }
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install -y lammps" >&2; exit 1; }
 if [ -z "${GF:-}" ]; then

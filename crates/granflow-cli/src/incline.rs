@@ -26,7 +26,7 @@ use crate::settings::{SetArgs, read_config};
 /// Flags of `granflow incline`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The case: a TOML file with [rheology], [geometry], [boundary] and optional [solver]
+    /// The case: a TOML file with `[rheology]`, `[geometry]`, `[boundary]` and optional `[solver]`
     /// tables (see docs/incline.md and examples/incline/).
     pub config: PathBuf,
     /// Output folder (created if needed).

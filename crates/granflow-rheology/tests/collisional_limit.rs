@@ -1,8 +1,8 @@
 //! The collisional limit of the models against Lun et al. (1984) kinetic theory (thesis Eq. 6.2):
-//! the stress-coefficient model is pure kinetic theory for e ≥ e* (Sec. 6.3.2, READING.md #8), and
-//! the granular temperature grows as (γ̇d)² in collisional flow (Bagnold scaling; thesis Eq. 5.4,
-//! 6.2n). The kinetic-theory reference is evaluated here from g1, g2, g5 directly, not through
-//! any model.
+//! the stress-coefficient model is pure kinetic theory for e ≥ e* (Sec. 6.3.2;
+//! docs/thesis-conventions.md, "Purely collisional states, e ≥ e*"), and the granular temperature
+//! grows as (γ̇d)² in collisional flow (Bagnold scaling; thesis Eq. 5.4, 6.2n). The kinetic-theory
+//! reference is evaluated here from g1, g2, g5 directly, not through any model.
 
 mod common;
 
@@ -12,7 +12,8 @@ use granflow_rheology::{ModelKind, Regime, Rheology};
 
 #[test]
 fn stress_coefficient_model_is_pure_kinetic_theory_for_e_at_or_above_e_star() {
-    // Sweep e from e* = 0.85 (included: READING.md #6 reads the switch as 0 at e = e*) to 1.5.
+    // Sweep e from e* = 0.85 (included: the switch of Eq. 6.15 is 0 at e = e*;
+    // docs/thesis-conventions.md, "The β1 switch at e = e*") to 1.5.
     let m = table_6_3();
     let kt = m.kinetic;
     for e in linspace(0.85, 1.5, 65) {
@@ -36,8 +37,9 @@ fn stress_coefficient_model_is_pure_kinetic_theory_for_e_at_or_above_e_star() {
 
 #[test]
 fn the_model_is_not_smoothed_at_e_star() {
-    // READING.md #6: just below e* the model is intermediate (β1 > 1) or has no state (no root of
-    // Eq. 6.16 on a thin band), at e* it is pure kinetic theory: σz jumps.
+    // docs/thesis-conventions.md, "The β1 switch at e = e*": just below e* the model is intermediate
+    // (β1 > 1) or has no state (no root of Eq. 6.16 on a thin band), at e* it is pure kinetic
+    // theory: σz jumps.
     let m = table_6_3();
     let e_star = m.random_loose_void_ratio;
     for gd in FRAMEWORK_GD {

@@ -1,9 +1,9 @@
 //! Savage (1998) as written in the thesis (Sec. 6.2.2, Eq. 6.4, Table 6.2).
 //!
 //! Independent reference: Eq. 6.4c–e evaluated as printed, with A and D separately (the thesis gives
-//! them only as graphs of φ_cs, READING.md #12). The model takes only the product A·D; for any split
-//! of a product the printed equations must give the model's T and μ = √(AD) (the thesis's own
-//! remark below Fig. 6.2).
+//! them only as graphs of φ_cs, Sec. 6.2.2; docs/thesis-conventions.md, "A and D of Savage
+//! (1998)"). The model takes only the product A·D; for any split of a product the printed equations
+//! must give the model's T and μ = √(AD) (the thesis's own remark below Fig. 6.2).
 
 mod common;
 
@@ -46,7 +46,7 @@ fn friction_is_root_ad_and_temperature_matches_the_printed_equations() {
             }
         }
     }
-    // Table 6.2: φ_cs = 23° read as μ = tan 23° (READING.md #12).
+    // Table 6.2: φ_cs = 23° read as μ = tan 23° (docs/thesis-conventions.md, "A and D of Savage (1998)").
     assert!((m.friction_coefficient() - 23f64.to_radians().tan()).abs() < 1e-15);
 }
 

@@ -4,9 +4,9 @@
 //! Independent checks (identities that follow from the model's definitions, evaluated here from
 //! the kinetic functions and the solved F1, not from the model's own β3 or energy code):
 //!
-//! - READING.md #9: from Eq. 6.9d, 6.9f and 6.14 with T_c = g2(e*)/g5(e*) (γ̇_c d)²,
-//!   β3 = (g1(e*)/g1(e)) √(β1 g2(e) g5(e)/(g2(e*) g5(e*))); at a root of Eq. 6.16 this must equal
-//!   the model's β3 of Eq. 6.17.
+//! - docs/thesis-conventions.md, "A check identity for β3": from Eq. 6.9d, 6.9f and 6.14 with
+//!   T_c = g2(e*)/g5(e*) (γ̇_c d)², β3 = (g1(e*)/g1(e)) √(β1 g2(e) g5(e)/(g2(e*) g5(e*))); at a
+//!   root of Eq. 6.16 this must equal the model's β3 of Eq. 6.17.
 //! - Eq. 6.13c: γ̇d τxz = β2 τ^f(e) γ̇*_cs d + β1 τ^{k/c}(e, γ̇d) γ̇_c d, with γ̇*_cs d = I*_cs √(τxz/ρ)
 //!   and γ̇_c d recovered from β1 via Eq. 6.9d.
 //! - Eq. 6.11: v_s = (1 − F1) v_s^cs + F1 v_s^c with v_s^c = v_s* (Eq. 6.10) and v_s^cs = 1/(1 + e_cs).
@@ -31,7 +31,7 @@ fn check_identities(m: &StressCoefficient, e: f64, gd: f64) -> Result<(), String
     let (v, vs) = (solid_fraction(e), m.random_loose_solid_fraction());
     let rel = |a: f64, b: f64| ((a - b) / b).abs();
     let ctx = format!("e = {e}, γ̇d = {gd}");
-    // READING.md #9.
+    // The β3 identity (docs/thesis-conventions.md, "A check identity for β3").
     let identity = kt.g1(vs) / kt.g1(v) * (c.beta1 * kt.g2(v) * kt.g5(v) / (kt.g2(vs) * kt.g5(vs))).sqrt();
     assert!(rel(c.beta3, identity) < 1e-9, "{ctx}: β3 {} vs identity {identity}", c.beta3);
     // Eq. 6.13c.
@@ -88,8 +88,9 @@ fn identities_hold_over_the_framework_grid() {
 
 #[test]
 fn the_physical_branch_of_f1_falls_towards_zero_with_the_shear_velocity() {
-    // READING.md #7: the smallest root is the branch connected to F1 → 0 as γ̇d → 0. The branch ends
-    // at the quasi-static–intermediate boundary, where X of Eq. 6.16 reaches 0 (γ̇d√(ρ/τxz) → I*_cs);
+    // docs/thesis-conventions.md, "The root of Eq. 6.16 for F1": the smallest root is the branch
+    // connected to F1 → 0 as γ̇d → 0. The branch ends at the quasi-static–intermediate boundary,
+    // where X of Eq. 6.16 reaches 0 (γ̇d√(ρ/τxz) → I*_cs);
     // within a few I*_cs of it the I*_cs term makes F1 turn up again (e.g. e = 0.66: minimum
     // F1 ≈ 8·10⁻⁵ at I ≈ 2 I*_cs). Away from it, for γ̇d√(ρ/τxz) ≥ 10 I*_cs, F1 falls monotonically
     // with γ̇d to below 10⁻³.
