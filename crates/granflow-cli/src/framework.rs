@@ -38,6 +38,12 @@ pub struct Args {
     pub out: PathBuf,
 }
 
+/// Most rows one framework may have (void ratios × shear velocities × models).
+pub const MAX_FRAMEWORK_ROWS: usize = 1_000_000;
+
+/// Largest void ratio accepted (solid fraction 1 %: far beyond any granular state).
+pub const MAX_VOID_RATIO: f64 = 100.0;
+
 /// Parses `START:END:STEP` (inclusive of END up to rounding) or `E1,E2,…`.
 ///
 /// Grid points are START + k·STEP rounded to the decimals written in the flag, so that
@@ -50,20 +56,29 @@ pub fn parse_void_ratios(spec: &str) -> anyhow::Result<Vec<f64>> {
         }
         Ok(v)
     };
+    let void_ratio = |s: &str| -> anyhow::Result<f64> {
+        let v = num(s)?;
+        if !(v > 0.0 && v <= MAX_VOID_RATIO) {
+            bail!("--void-ratio: {v} is outside its valid range (0, {MAX_VOID_RATIO}]");
+        }
+        Ok(v)
+    };
     let parts: Vec<&str> = spec.split(':').collect();
     match parts.as_slice() {
         [start, end, step] => {
-            let (a, b, h) = (num(start)?, num(end)?, num(step)?);
+            let (a, b, h) = (void_ratio(start)?, void_ratio(end)?, num(step)?);
             if h <= 0.0 {
                 bail!("--void-ratio: STEP = {h} is outside its valid range (0, ∞)");
             }
             if b < a {
                 bail!("--void-ratio: END = {b} is below START = {a}");
             }
-            let n = ((b - a) / h + 1e-9).floor() as usize;
-            if n > 1_000_000 {
-                bail!("--void-ratio: {} points is more than the 1000001 allowed", n + 1);
+            // Counted in floating point first: a tiny step must not wrap an integer.
+            let points = ((b - a) / h + 1e-9).floor() + 1.0;
+            if points > MAX_FRAMEWORK_ROWS as f64 {
+                bail!("--void-ratio: {points:.4e} points is more than the {MAX_FRAMEWORK_ROWS} allowed");
             }
+            let n = points as usize - 1;
             let decimals = [*start, *end, *step]
                 .iter()
                 .map(|s| s.trim().split_once('.').map_or(0, |(_, f)| f.len()))
@@ -73,7 +88,7 @@ pub fn parse_void_ratios(spec: &str) -> anyhow::Result<Vec<f64>> {
             let scale = 10f64.powi(decimals);
             Ok((0..=n).map(|k| ((a + k as f64 * h) * scale).round() / scale).collect())
         }
-        [list] => list.split(',').map(num).collect(),
+        [list] => list.split(',').map(void_ratio).collect(),
         _ => bail!("--void-ratio: expected START:END:STEP or a comma-separated list, got `{spec}`"),
     }
 }
@@ -120,6 +135,15 @@ pub fn write_framework(args: &Args) -> anyhow::Result<String> {
     let es = parse_void_ratios(&args.void_ratio)?;
     if es.is_empty() {
         bail!("--void-ratio gives no void ratio");
+    }
+    let total = es.len() as f64 * args.shear_velocity.len() as f64 * args.model.len() as f64;
+    if total > MAX_FRAMEWORK_ROWS as f64 {
+        bail!(
+            "{total} rows ({} void ratios × {} shear velocities × {} models) is more than the {MAX_FRAMEWORK_ROWS} a framework may have",
+            es.len(),
+            args.shear_velocity.len(),
+            args.model.len()
+        );
     }
     let set = p.parameter_set()?;
     let mut models = Vec::new();

@@ -140,6 +140,10 @@ pub struct RunSection {
     /// Or: fraction of the critical step (default 0.25, thesis App. A.1).
     #[serde(default)]
     pub safety_factor: Option<f64>,
+    /// Accept an explicit `time_step` above the critical one (default false: refused, since
+    /// the contacts are then not resolved and the run blows up).
+    #[serde(default)]
+    pub allow_large_time_step: bool,
     /// Worker threads (0 = all cores).
     #[serde(default)]
     pub threads: usize,
@@ -175,6 +179,10 @@ impl Default for OutputSection {
         Self { thermo_every: 100, vtk_every: 0, dump_every: 0, contacts_every: 0, checkpoint_every: 0 }
     }
 }
+
+/// Most steps one run may take (a time step of 10⁻³⁰ s with a duration of 1 s would otherwise
+/// loop for ever).
+pub const MAX_RUN_STEPS: u64 = 10_000_000_000;
 
 impl RunConfig {
     /// Builds the simulation this config describes. `data` is the parsed data file of
@@ -290,7 +298,20 @@ impl RunConfig {
             sim.add_particle(s)?;
         }
         match (cfg.run.time_step, cfg.run.safety_factor) {
-            (Some(dt), None) => sim.set_time_step(dt)?,
+            (Some(dt), None) => {
+                sim.set_time_step(dt)?;
+                let critical = sim.critical_time_step();
+                if dt > critical && !cfg.run.allow_large_time_step {
+                    return Err(DemError::OutOfRange {
+                        field: "run.time_step".into(),
+                        value: dt,
+                        expected: format!(
+                            "at most the critical time step {critical:.4e} s of these particles and this \
+                             contact law (use run.safety_factor, or set run.allow_large_time_step = true)"
+                        ),
+                    });
+                }
+            }
             (None, sf) => {
                 sim.set_time_step_from_safety_factor(sf.unwrap_or(0.25))?;
             }

@@ -36,6 +36,10 @@ pub enum DemError {
         /// What was wrong.
         message: String,
     },
+    /// The run blew up: a non-finite state or a contact overlap far beyond the contact law's
+    /// range (the message names the step, the sphere and the likely cause).
+    #[error("unstable run: {0}")]
+    Unstable(String),
     /// A checkpoint could not be decoded.
     #[error("checkpoint: {0}")]
     Checkpoint(String),

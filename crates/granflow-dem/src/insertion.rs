@@ -13,6 +13,13 @@ use crate::domain::Domain;
 use crate::error::{DemError, check_range};
 use crate::vec3::{Vec3, norm2, sub};
 
+/// Most spheres one insertion may place.
+pub const MAX_INSERTED: usize = 50_000_000;
+
+/// The densest packing fraction of equal spheres, π/√18 (Kepler; Hales 2005): more solids
+/// than this in a region cannot fit.
+pub const MAX_PACKING_FRACTION: f64 = 0.7405;
+
 /// A size class: `count` spheres of diameter `diameter` (m).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -45,9 +52,29 @@ pub fn random_packing(
     max_attempts: usize,
 ) -> Result<Vec<Placed>, DemError> {
     check_range("insertion.gap", gap, 0.0, f64::INFINITY, false, true)?;
-    let mut radii = Vec::new();
+    // Bounds checked before anything is allocated: the count, then the solids volume against
+    // the region's (a count that cannot fit would otherwise allocate first and fail later).
+    let mut total: usize = 0;
+    let mut solids = 0.0;
     for (k, c) in classes.iter().enumerate() {
         check_range(&format!("insertion.classes[{k}].diameter"), c.diameter, 0.0, f64::INFINITY, true, true)?;
+        total = total.saturating_add(c.count);
+        solids += c.count as f64 * std::f64::consts::PI / 6.0 * c.diameter.powi(3);
+    }
+    if total > MAX_INSERTED {
+        return Err(DemError::InvalidSetup(format!(
+            "insertion.classes: {total} spheres requested, more than the {MAX_INSERTED} one insertion may place"
+        )));
+    }
+    let region: f64 = (0..3).map(|k| hi[k] - lo[k]).product();
+    if region.is_finite() && solids > MAX_PACKING_FRACTION * region {
+        return Err(DemError::InvalidSetup(format!(
+            "insertion.classes: the spheres' volume {solids:.4e} m³ is more than {MAX_PACKING_FRACTION} of the \
+             region's {region:.4e} m³ (the densest packing of spheres): they cannot fit"
+        )));
+    }
+    let mut radii = Vec::with_capacity(total);
+    for c in classes {
         radii.extend(std::iter::repeat_n(0.5 * c.diameter, c.count));
     }
     radii.sort_by(|a, b| b.total_cmp(a));
@@ -63,7 +90,15 @@ pub fn random_packing(
         if len[k].is_nan() || len[k] <= 0.0 {
             return Err(DemError::InvalidSetup(format!("insertion region: hi[{k}] must exceed lo[{k}]")));
         }
-        n[k] = ((len[k] / cell).floor() as usize).max(1);
+        n[k] = ((len[k] / cell).floor().min(1e9) as usize).max(1);
+    }
+    // Cells larger than `cell` keep the search exact (the 27 neighbours still cover every sphere
+    // within reach), so a huge region is binned coarser instead of allocating a cell per
+    // sphere-size of its extent.
+    let max_cells = 8 * requested + 4096;
+    while n[0].saturating_mul(n[1]).saturating_mul(n[2]) > max_cells {
+        let k = (0..3).max_by_key(|&k| n[k]).expect("three axes");
+        n[k] = n[k].div_ceil(2);
     }
     let periodic = [0, 1, 2].map(|k| domain.periodic[k] && lo[k] == domain.lo[k] && hi[k] == domain.hi[k]);
     let mut cells: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];

@@ -55,5 +55,8 @@ pub use error::DemError;
 pub use group::{GroupId, Load, Motion};
 pub use material::{Material, Mixing};
 pub use particles::{ParticleSpec, Particles};
-pub use sim::{ContactView, FORCE_CHUNK, SimConfig, Simulation, Thermo, WallContactView};
+pub use sim::{
+    ContactView, FORCE_CHUNK, HEALTH_CHECK_INTERVAL, MAX_OVERLAP_FRACTION, SimConfig, Simulation, Thermo,
+    WallContactView,
+};
 pub use wall::{CylinderSide, CylinderWall, PlaneWall, Wall};

@@ -102,6 +102,29 @@ fn truncated_checkpoint_is_an_error() {
     assert!(err.to_string().contains("truncated"), "{err}");
 }
 
+/// One flipped byte anywhere in the payload is refused before anything is decoded (without the
+/// checksum a flipped bit in a position or a velocity resumes into different physics).
+#[test]
+fn damaged_checkpoint_is_refused_by_its_checksum() {
+    let a = build(3);
+    let bytes = checkpoint::to_bytes(&a, b"controller state").unwrap();
+    for at in [24, 25, bytes.len() / 3, bytes.len() / 2, bytes.len() - 1] {
+        let mut bad = bytes.clone();
+        bad[at] ^= 0x10;
+        let err = checkpoint::from_bytes(&bad).expect_err("must fail").to_string();
+        assert!(err.contains("checksum mismatch"), "byte {at}: {err}");
+    }
+    let mut longer = bytes.clone();
+    longer.extend_from_slice(b"xyz");
+    let err = checkpoint::from_bytes(&longer).expect_err("must fail").to_string();
+    assert!(err.contains("3 trailing bytes"), "{err}");
+    let err = checkpoint::from_bytes(&bytes[..10]).expect_err("must fail").to_string();
+    assert!(err.contains("truncated") && err.contains("header"), "{err}");
+    let err = checkpoint::from_bytes(b"GFDEMCK").expect_err("must fail").to_string();
+    assert!(err.contains("bad magic"), "{err}");
+    assert!(checkpoint::from_bytes(&bytes).is_ok());
+}
+
 /// The thread count must not change a bit, with the force pass split into several chunks (each
 /// summed on its own, the contributions across chunk borders added afterwards in chunk order) so
 /// that 2 threads really run chunks side by side and the cross-chunk sums are exercised.

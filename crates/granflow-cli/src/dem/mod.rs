@@ -38,6 +38,16 @@ pub fn read_data_file(path: &std::path::Path) -> anyhow::Result<granflow_dem::io
 
 /// Runs `f` on a rayon pool with `threads` threads (0 = rayon's default: all cores).
 pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
+    // More workers than cores only adds contention (2000 threads took a minute for what one
+    // did in 0.07 s); two are always allowed so that the thread-independence checks run on a
+    // single-core machine.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let limit = cores.max(2);
+    if threads > limit {
+        anyhow::bail!(
+            "--threads {threads} is more than the {limit} this machine can use ({cores} cores); 0 uses all"
+        );
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     Ok(pool.install(f))
 }

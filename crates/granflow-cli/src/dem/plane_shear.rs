@@ -70,7 +70,8 @@ fn run_in_pool(cfg: &PlaneShearConfig, args: &Args) -> anyhow::Result<()> {
     let (mut cell, clock) = if args.resume {
         let bytes =
             std::fs::read(&ck_path).with_context(|| format!("--resume: reading {}", ck_path.display()))?;
-        let (mut cell, blob) = PlaneShearCell::from_checkpoint(&bytes)?;
+        let (mut cell, blob) = PlaneShearCell::from_checkpoint(&bytes)
+            .with_context(|| format!("--resume: {}", ck_path.display()))?;
         let clock: RunClock = postcard::from_bytes(&blob).context("decoding the checkpoint's run data")?;
         let mut saved = cell.config().clone();
         saved.shear.min_shear_time = cfg.shear.min_shear_time;

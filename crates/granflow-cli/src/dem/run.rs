@@ -136,7 +136,8 @@ fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bo
     let (mut sim, mut prog) = if resume {
         let bytes =
             std::fs::read(&ck_path).with_context(|| format!("--resume: reading {}", ck_path.display()))?;
-        let (sim, user) = checkpoint::from_bytes(&bytes)?;
+        let (sim, user) =
+            checkpoint::from_bytes(&bytes).with_context(|| format!("--resume: {}", ck_path.display()))?;
         let prog: Progress =
             postcard::from_bytes(&user).context("decoding the thermo rows of the checkpoint")?;
         (sim, prog)
@@ -150,6 +151,12 @@ fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bo
         (None, Some(t)) => bail!("run.duration = {t} must be a positive number of seconds"),
         _ => bail!("run: give exactly one of `steps` and `duration`"),
     };
+    if total > granflow_dem::config::MAX_RUN_STEPS {
+        bail!(
+            "run: {total} steps (run.steps, or run.duration / the time step {dt} s) is more than the {} a run may take",
+            granflow_dem::config::MAX_RUN_STEPS
+        );
+    }
     let o = &cfg.output;
     let every = |n: u64, step: u64| n > 0 && step.is_multiple_of(n);
     let write_outputs = |sim: &Simulation, prog: &mut Progress| -> anyhow::Result<()> {
@@ -194,6 +201,8 @@ fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bo
         write_outputs(&sim, &mut prog)?;
         let step = sim.step_count();
         if every(o.checkpoint_every, step) {
+            // A blown-up state never replaces the last good checkpoint.
+            sim.check_health()?;
             save_checkpoint(out, &sim, &prog)?;
         }
         if step.is_multiple_of(100) || step == total {
@@ -203,6 +212,9 @@ fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bo
     }
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
+    // A run shorter than the engine's check interval is checked here: no summary of a blown-up
+    // state is written.
+    sim.check_health()?;
     save_checkpoint(out, &sim, &prog)?;
     let th = sim.thermo();
     let steps_run = sim.step_count() - start_step;

@@ -49,11 +49,27 @@ fn num<T: std::str::FromStr>(tok: Option<&str>, line: usize, what: &str) -> Resu
     t.parse::<T>().map_err(|_| perr(line, format!("cannot read {what} from {t:?}")))
 }
 
-/// Parses a data file.
+/// Largest data file read, in bytes (after decompression): a gzip bomb or a mistaken path stops
+/// here instead of filling the memory.
+pub const MAX_DATA_BYTES: u64 = 4 << 30;
+
+/// Parses a data file (at most [`MAX_DATA_BYTES`]).
 pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
+    let mut limited = reader.take(MAX_DATA_BYTES + 1);
     let mut lines = Vec::new();
-    for l in reader.lines() {
-        lines.push(l?);
+    let mut bytes: u64 = 0;
+    let mut line = String::new();
+    loop {
+        line.clear();
+        let n = limited.read_line(&mut line)?;
+        if n == 0 {
+            break;
+        }
+        bytes += n as u64;
+        if bytes > MAX_DATA_BYTES {
+            return Err(perr(lines.len() + 1, format!("the file is larger than {MAX_DATA_BYTES} bytes")));
+        }
+        lines.push(line.trim_end_matches(['\n', '\r']).to_string());
     }
     let mut natoms: Option<usize> = None;
     let mut types = 1u32;
@@ -96,6 +112,14 @@ pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
         k += 1;
     }
     let natoms = natoms.ok_or_else(|| perr(1, "header has no `N atoms` line"))?;
+    // Each atom needs a line of its own: a count beyond the file's lines is refused before
+    // anything is allocated for it.
+    if natoms > lines.len() {
+        return Err(perr(
+            1,
+            format!("the header announces {natoms} atoms but the file has only {} lines", lines.len()),
+        ));
+    }
     let mut atoms: Vec<DataAtom> = Vec::with_capacity(natoms);
     let mut index: std::collections::HashMap<u32, usize> = std::collections::HashMap::with_capacity(natoms);
     while k < lines.len() {

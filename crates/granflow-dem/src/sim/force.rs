@@ -63,7 +63,7 @@ impl Simulation {
                 let a = &mut acc[e.b as usize].0;
                 for c in 0..3 {
                     a[c] -= e.v[c];
-                    a[c + 3] += e.v[c + 3];
+                    a[SUM_CROSS + c] += e.v[SUM_CROSS + c];
                 }
             }
         }
@@ -339,7 +339,8 @@ impl<K: PackedKernel> PassCtx<'_, K> {
             let d: [F2; 3] = std::array::from_fn(|c| {
                 F2::new(xb[0][c], xb[1][c]) + F2::new(sh[0][c], sh[1][c]) - F2::new(xa[0][c], xa[1][c])
             });
-            let rsum = F2::new(xa[0][3], xa[1][3]) + F2::new(xb[0][3], xb[1][3]);
+            let rsum =
+                F2::new(xa[0][GEO_RADIUS], xa[1][GEO_RADIUS]) + F2::new(xb[0][GEO_RADIUS], xb[1][GEO_RADIUS]);
             let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
             // r2 < rsum², as rsum² > r2 (false for NaN either way).
             let touching = (rsum * rsum).gt(r2).get();
@@ -359,7 +360,7 @@ impl<K: PackedKernel> PassCtx<'_, K> {
             let (xa, xb) = (&geo[a as usize].0, &geo[b as usize].0);
             let sh = &shifts[psh[j] as usize];
             let d = [xb[0] + sh[0] - xa[0], xb[1] + sh[1] - xa[1], xb[2] + sh[2] - xa[2]];
-            let rsum = xa[3] + xb[3];
+            let rsum = xa[GEO_RADIUS] + xb[GEO_RADIUS];
             let touching = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rsum * rsum;
             hits[nh] = (j as u64) << 32 | a as u64;
             nh += touching as usize;
@@ -520,14 +521,14 @@ pub(crate) fn accumulate(
     let fa = &mut acc[a - lo].0;
     for c in 0..3 {
         fa[c] += o[c];
-        fa[c + 3] += o[c + 3];
+        fa[SUM_CROSS + c] += o[SUM_CROSS + c];
     }
     if let Some(fb) = acc.get_mut(b.wrapping_sub(lo)) {
         // `b` is in this chunk (b ≠ a: no sphere pairs with itself).
         let fb = &mut fb.0;
         for c in 0..3 {
             fb[c] -= o[c];
-            fb[c + 3] += o[c + 3];
+            fb[SUM_CROSS + c] += o[SUM_CROSS + c];
         }
     } else {
         outbox.push(CrossEntry { b: b as u32, v: o });

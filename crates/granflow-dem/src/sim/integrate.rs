@@ -262,7 +262,7 @@ impl FinishCols<'_> {
         for (k, f) in self.force.iter_mut().enumerate() {
             let a = &acc[k].0;
             let mut fk = [a[0], a[1], a[2]];
-            let mut tk = scale([a[3], a[4], a[5]], radius[k]);
+            let mut tk = scale([a[SUM_CROSS], a[SUM_CROSS + 1], a[SUM_CROSS + 2]], radius[k]);
             if !walls.start.is_empty() {
                 let i = self.lo + k;
                 for s in &walls.slots[walls.start[i] as usize..walls.start[i + 1] as usize] {

@@ -26,6 +26,10 @@ pub(crate) struct PackedGeometry(pub(crate) [f64; 4]);
 #[repr(C, align(64))]
 pub(crate) struct PackedKinematics(pub(crate) [f64; 8]);
 
+/// First column of Σ n × Ft in [`ForceSums`] and in a pair's contribution (columns 0–2 hold the
+/// force).
+pub(crate) const SUM_CROSS: usize = 3;
+
 /// A sphere's sums in the force pass: force (3) and Σ n × Ft (3). Six numbers, not padded to
 /// a cache line: the sums are a pass over memory of their own (zeroed, filled, read), and
 /// 48 bytes instead of 64 a sphere is a quarter less of it.

@@ -18,6 +18,9 @@
 //!    not cleared (`PairList::slot`).
 //! 4. Record the load on every group and wall.
 //! 5. Second half kick of free spheres (fused with the gather of step 3).
+//! 6. Every [`HEALTH_CHECK_INTERVAL`] steps, [`Simulation::check_health`]: a non-finite state
+//!    or an overlap beyond [`MAX_OVERLAP_FRACTION`] of a radius stops the run with
+//!    [`DemError::Unstable`].
 //!
 //! # Files
 //! | file | job |
@@ -30,8 +33,10 @@
 //! | `walls.rs` | adding walls, their motion and loads |
 //! | `views.rs` | contacts, wall contacts, [`Thermo`], momentum |
 //! | `saved.rs` | the saved state behind checkpoints and its restoration |
+//! | `health.rs` | the periodic check of the engine's own health |
 
 mod force;
+mod health;
 mod integrate;
 mod layout;
 mod pairs;
@@ -42,6 +47,7 @@ mod views;
 mod walls;
 
 use force::*;
+pub use health::{HEALTH_CHECK_INTERVAL, MAX_OVERLAP_FRACTION};
 use integrate::*;
 use layout::*;
 pub(crate) use pairs::pair_key;
@@ -67,6 +73,13 @@ use crate::wall::Wall;
 /// depend on the thread count (docs/dem.md, "Threads and determinism"). A test of thread
 /// independence must span several chunks.
 pub const FORCE_CHUNK: usize = 2048;
+
+/// Largest particle id (the engine keeps a table from id to index with one entry per id up to
+/// the largest: 2²⁶ ids are 256 MiB of table).
+pub const MAX_PARTICLE_ID: u32 = 1 << 26;
+
+/// Largest accepted magnitude of a gravity component, m/s² (SimConfig::gravity).
+pub const MAX_GRAVITY: f64 = 1e6;
 
 /// State bit: the pair is in contact.
 const IN_CONTACT: u8 = 1;
@@ -161,14 +174,9 @@ impl Simulation {
         }
         check_range("skin", cfg.skin, 0.0, f64::INFINITY, true, true)?;
         for k in 0..3 {
-            check_range(
-                &format!("gravity[{k}]"),
-                cfg.gravity[k],
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                true,
-                true,
-            )?;
+            // 10⁶ m/s² is 10⁵ g: far beyond any granular flow (and beyond LJ-unit set-ups,
+            // where g ~ 1); larger finite values can only be typing errors and blow the run up.
+            check_range(&format!("gravity[{k}]"), cfg.gravity[k], -MAX_GRAVITY, MAX_GRAVITY, false, false)?;
         }
         let law = LawTable::build(&cfg.contact, &cfg.species, &[])?;
         Ok(Self {
@@ -289,6 +297,14 @@ impl Simulation {
             Some(id) => id,
             None => self.next_id,
         };
+        if id > MAX_PARTICLE_ID {
+            // The id → index table has one entry per id up to the largest.
+            return Err(DemError::OutOfRange {
+                field: "particle.id".into(),
+                value: id as f64,
+                expected: format!("[0, {MAX_PARTICLE_ID}]"),
+            });
+        }
         if id as usize >= self.id_index.len() {
             self.id_index.resize(id as usize + 1, u32::MAX);
         }
@@ -484,6 +500,9 @@ impl Simulation {
         self.record_loads();
         self.time += dt;
         self.step += 1;
+        if self.step.is_multiple_of(HEALTH_CHECK_INTERVAL) {
+            self.check_health()?;
+        }
         Ok(())
     }
 
