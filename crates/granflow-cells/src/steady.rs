@@ -68,29 +68,44 @@ macro_rules! summary_struct {
         $(#[$meta:meta])*
         pub struct $name:ident / $flat:ident { $($body:tt)* }
     ) => {
-        $crate::steady::summary_struct!(@munch [$(#[$meta])*] $name $flat src flat [] [] [] [] $($body)*);
+        $crate::steady::summary_struct!(@munch [$(#[$meta])*] $name $flat src flat [] [] [] [] [] $($body)*);
     };
-    (@munch $meta:tt $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*]
+    (@munch $meta:tt $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*] [$($est:ident)*]
         $(#[doc = $doc:literal])* $field:ident with $err:ident, $($rest:tt)*) => {
         $crate::steady::summary_struct!(@munch $meta $name $flat $s $f
             [$($typed)* $(#[doc = $doc])* pub $field: $crate::steady::Estimate,]
             [$($flatf)* $field: f64, $err: f64,]
             [$($to)* $field: $s.$field.value, $err: $s.$field.std_err,]
             [$($from)* $field: $crate::steady::Estimate { value: $f.$field, std_err: $f.$err },]
+            [$($est)* $field]
             $($rest)*);
     };
-    (@munch $meta:tt $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*]
+    (@munch $meta:tt $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*] [$($est:ident)*]
         $(#[doc = $doc:literal])* $field:ident: $ty:ty, $($rest:tt)*) => {
         $crate::steady::summary_struct!(@munch $meta $name $flat $s $f
             [$($typed)* $(#[doc = $doc])* pub $field: $ty,]
             [$($flatf)* $field: $ty,]
             [$($to)* $field: $s.$field.clone(),]
             [$($from)* $field: $f.$field,]
+            [$($est)*]
             $($rest)*);
     };
-    (@munch [$($meta:tt)*] $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*]) => {
+    (@munch [$($meta:tt)*] $name:ident $flat:ident $s:ident $f:ident [$($typed:tt)*] [$($flatf:tt)*] [$($to:tt)*] [$($from:tt)*] [$($est:ident)*]) => {
         $($meta)*
         pub struct $name { $($typed)* }
+
+        impl $name {
+            /// The first averaged quantity whose value or standard error is not finite, if any
+            /// (a summary with one is never a result).
+            pub fn first_non_finite(&self) -> Option<&'static str> {
+                $(
+                    if !(self.$est.value.is_finite() && self.$est.std_err.is_finite()) {
+                        return Some(stringify!($est));
+                    }
+                )*
+                None
+            }
+        }
 
         impl serde::Serialize for $name {
             fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {

@@ -10,7 +10,7 @@ use granflow_plot::{Figure, Legend, Marker, Panel, Scale, Series};
 use granflow_rheology::{ModelKind, ParameterSet, Rheology};
 use serde::Serialize;
 
-use crate::output::{CsvTable, create_out_dir, write_json};
+use crate::output::{CsvTable, Reuse, prepare_out_dir, write_json};
 use crate::rheology_args::{CSV_HEADER, ModelArgs, StateRecord, parse_model, positive};
 
 /// Flags of `granflow framework`.
@@ -33,9 +33,13 @@ pub struct Args {
         allow_negative_numbers = true
     )]
     pub shear_velocity: Vec<f64>,
-    /// Output folder (created if needed).
+    /// Output folder (created if needed; one that holds anything is refused unless it holds an
+    /// earlier framework run and --force is given).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Replace the earlier run of this command in the output folder (its files only).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Most rows one framework may have (void ratios × shear velocities × models).
@@ -152,7 +156,7 @@ pub fn write_framework(args: &Args) -> anyhow::Result<String> {
             models.push((kind, p.build(&set, kind)?));
         }
     }
-    create_out_dir(&args.out)?;
+    prepare_out_dir(&args.out, "framework", &["framework*"], Reuse::from_flags(false, args.force)?)?;
     let (rho, d) = (p.density, p.diameter);
     let mut table = CsvTable::new(CSV_HEADER)?;
     let mut files = vec!["framework.csv".to_string(), "framework.json".to_string()];

@@ -20,7 +20,7 @@ use granflow_incline::{GuessProfile, InclineConfig, Profile, SolveResult, solve}
 use granflow_plot::{Figure, Marker, Panel, Series};
 use serde::Serialize;
 
-use crate::output::{CsvTable, cell, create_out_dir, write_json};
+use crate::output::{CsvTable, Reuse, cell, prepare_out_dir, write_json};
 use crate::settings::{SetArgs, read_config};
 
 /// Flags of `granflow incline`.
@@ -40,6 +40,9 @@ pub struct Args {
     /// `--set rheology.params.beta1.m2=300`).
     #[command(flatten)]
     pub set: SetArgs,
+    /// Replace the earlier run of this command in the output folder (its files only).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Header of profile.csv: Z, v_s, û, T̂ (dimensionless, Eq. 6.22j), F1, β1–β3 and the regime, then
@@ -255,7 +258,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
-    create_out_dir(&args.out)?;
+    prepare_out_dir(
+        &args.out,
+        "incline",
+        &["profile.csv", "profiles.png", "profiles.svg", "summary.json", "unconverged_last_iterate.csv"],
+        Reuse::from_flags(false, args.force)?,
+    )?;
     let start = Instant::now();
     let result = solve(&problem, &options, guess.as_ref())?;
     let wall_seconds = start.elapsed().as_secs_f64();
@@ -473,8 +481,14 @@ wall_friction_angle_deg = 22.5
         std::fs::write(&compare, "Z,v_s,u_hat,T_hat\n0.0,0.55,0.2,\n0.5,0.55,1.2,0.014\n1.0,,1.8,0.004\n")
             .expect("write");
         let out = dir.path().join("out");
-        run(Args { config: cfg.clone(), out: out.clone(), compare: Some(compare), set: SetArgs::default() })
-            .expect("run");
+        run(Args {
+            config: cfg.clone(),
+            out: out.clone(),
+            compare: Some(compare),
+            set: SetArgs::default(),
+            force: false,
+        })
+        .expect("run");
         let csv = std::fs::read_to_string(out.join("profile.csv")).expect("profile.csv");
         assert!(csv.starts_with("Z,v_s,u_hat,T_hat,F1,beta1,beta2,beta3,regime,"), "{}", &csv[..80]);
         assert_eq!(csv.lines().count(), 20);
@@ -502,7 +516,8 @@ wall_friction_angle_deg = 22.5
         std::fs::write(&cfg, capped).expect("write");
         let err = format!(
             "{:#}",
-            run(Args { config: cfg, out: out.clone(), compare: None, set: SetArgs::default() }).unwrap_err()
+            run(Args { config: cfg, out: out.clone(), compare: None, set: SetArgs::default(), force: true })
+                .unwrap_err()
         );
         assert!(err.contains("no converged solution") && err.contains("max-iterations"), "{err}");
         assert!(!out.join("profile.csv").exists() && !out.join("profiles.png").exists());
@@ -520,12 +535,18 @@ wall_friction_angle_deg = 22.5
         let out = dir.path().join("first");
         let cfg = dir.path().join("case.toml");
         std::fs::write(&cfg, GOOD).expect("write");
-        run(Args { config: cfg.clone(), out: out.clone(), compare: None, set: SetArgs::default() })
-            .expect("first run");
+        run(Args {
+            config: cfg.clone(),
+            out: out.clone(),
+            compare: None,
+            set: SetArgs::default(),
+            force: false,
+        })
+        .expect("first run");
         let again = format!("{GOOD}\n[solver]\ninitial_guess = \"first/profile.csv\"\n");
         std::fs::write(&cfg, again).expect("write");
         let out2 = dir.path().join("second");
-        run(Args { config: cfg, out: out2.clone(), compare: None, set: SetArgs::default() })
+        run(Args { config: cfg, out: out2.clone(), compare: None, set: SetArgs::default(), force: false })
             .expect("second run");
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out2.join("summary.json")).expect("json"))

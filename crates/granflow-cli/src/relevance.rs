@@ -8,7 +8,7 @@ use granflow_plot::{Figure, Marker, Panel, Scale, Series};
 use granflow_rheology::ModelKind;
 use granflow_rheology::relevance::{Avalanche, AvalancheState};
 
-use crate::output::{CsvTable, cell, create_out_dir, write_json};
+use crate::output::{CsvTable, Reuse, cell, prepare_out_dir, write_json};
 use crate::rheology_args::{ModelArgs, parse_model, positive};
 
 /// Flags of `granflow relevance`.
@@ -60,6 +60,9 @@ pub struct Args {
     /// log γ̇d, like thesis Fig. 4.2) into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Replace the earlier run of this command in the output folder (its files only).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// One evaluated avalanche.
@@ -139,7 +142,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 fn write_outputs(dir: &std::path::Path, args: &Args, rows: &[Row]) -> anyhow::Result<()> {
-    create_out_dir(dir)?;
+    prepare_out_dir(dir, "relevance", &["relevance*"], Reuse::from_flags(false, args.force)?)?;
     let mut t = CsvTable::new([
         "d",
         "u_mean",

@@ -208,3 +208,131 @@ fn more_threads_than_cores_are_refused() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--threads 2000") && err.contains("cores"), "{err}");
 }
+
+const TWO_ATOMS: &str = "c\n\n2 atoms\n2 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms # sphere\n\n1 1 0.1 1000 0.2 0.5 0.5\n2 2 0.1 1000 0.7 0.5 0.5\n";
+
+#[test]
+fn data_files_with_atoms_the_config_cannot_place_are_refused() {
+    let (ok, err) = data_run(&TWO_ATOMS.replace("2 2 0.1 1000 0.7", "2 3 0.1 1000 0.7"));
+    assert!(!ok);
+    assert!(err.contains("atom 2 has type 3") && err.contains("2 atom types"), "{err}");
+    // The data-file config is periodic: an atom outside a closed box needs a closed axis.
+    let d = tempfile::tempdir().expect("tempdir");
+    std::fs::write(d.path().join("atoms.data"), TWO_ATOMS.replace("0.7 0.5 0.5", "1.7 0.5 0.5"))
+        .expect("write");
+    let cfg = d.path().join("c.toml");
+    let text = "[domain]\nlo = [0.0, 0.0, 0.0]\nhi = [1.0, 1.0, 1.0]\nperiodic = [false, true, true]\n\n\
+                [[materials]]\ndensity = 2500.0\nyoungs_modulus = 6.0e10\npoisson_ratio = 0.23\nfriction = 0.3\nrestitution = 0.9\n\n\
+                [particles]\nsource = \"data\"\npath = \"atoms.data\"\nFIXED\n\n[run]\nsteps = 10\n";
+    std::fs::write(&cfg, text.replace("FIXED", "")).expect("write");
+    let run = |out: &str| {
+        let o = granflow(&["dem", "run", cfg.to_str().expect("utf-8"), "--out", out, "--quiet"]);
+        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (ok, err) = run(d.path().join("o1").to_str().expect("utf-8"));
+    assert!(!ok);
+    assert!(err.contains("atom 2 lies outside the domain along axis 0"), "{err}");
+    std::fs::write(d.path().join("atoms.data"), TWO_ATOMS).expect("write");
+    std::fs::write(&cfg, text.replace("FIXED", "fixed_types = [99]")).expect("write");
+    let (ok, err) = run(d.path().join("o2").to_str().expect("utf-8"));
+    assert!(!ok);
+    assert!(err.contains("particles.fixed_types") && err.contains("[1, 2]"), "{err}");
+    // Errors name the config's own keys and its file.
+    std::fs::write(&cfg, text.replace("FIXED", "").replace("poisson_ratio = 0.23", "poisson_ratio = 0.7"))
+        .expect("write");
+    let (ok, err) = run(d.path().join("o3").to_str().expect("utf-8"));
+    assert!(!ok);
+    assert!(err.contains("materials[0]") && err.contains("c.toml"), "{err}");
+}
+
+#[test]
+fn no_particles_is_said_as_such() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let (ok, err, _) =
+        dem_run(d.path(), "granular-gas.toml", &["particles.classes=[{ diameter = 0.004, count = 0 }]"]);
+    assert!(!ok);
+    assert!(err.contains("no particles") && !err.contains("skin"), "{err}");
+}
+
+#[test]
+fn mu_i_needs_mu_i_parameters_instead_of_borrowing_another_preset_s_name() {
+    let o = granflow(&[
+        "state",
+        "--model",
+        "mu-i",
+        "--preset",
+        "table-6.1",
+        "--void-ratio",
+        "0.8",
+        "--shear-velocity",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("mu_i") && err.contains("table-6.1"), "{err}");
+}
+
+#[test]
+fn an_output_folder_holding_a_run_is_refused_without_force_or_resume() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let out = d.path().join("out");
+    let ex = example("granular-gas.toml");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "dem",
+            "run",
+            ex.as_str(),
+            "--out",
+            out.to_str().expect("utf-8"),
+            "--quiet",
+            "--set",
+            "run.duration=5e-4",
+        ];
+        args.extend_from_slice(extra);
+        let o = granflow(&args);
+        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    assert!(run(&[]).0);
+    let (ok, err) = run(&["--set", "particles.seed=8"]);
+    assert!(!ok);
+    assert!(err.contains("already holds a `granflow dem run` run") && err.contains("--resume"), "{err}");
+    let (ok, err) = run(&["--set", "particles.seed=8", "--force"]);
+    assert!(ok, "{err}");
+    // Another command's folder is never replaced.
+    let o = granflow(&[
+        "framework",
+        "--model",
+        "savage1982",
+        "--preset",
+        "table-6.1",
+        "--void-ratio",
+        "0.8",
+        "--shear-velocity",
+        "1",
+        "--out",
+        out.to_str().expect("utf-8"),
+        "--force",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("holds a run of `granflow dem run`"));
+    assert!(out.join("checkpoint.bin").exists());
+}
+
+#[test]
+fn a_measurement_region_that_cannot_exist_is_refused() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let ex = example("table-3.2-C.toml");
+    let o = granflow(&[
+        "dem",
+        "plane-shear",
+        &ex,
+        "--out",
+        d.path().join("ps").to_str().expect("utf-8"),
+        "--quiet",
+        "--set",
+        "measure.region_margin=100",
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("measure.region_margin") && err.contains("100"), "{err}");
+}

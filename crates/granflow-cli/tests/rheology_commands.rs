@@ -160,7 +160,7 @@ fn framework_writes_the_csv_json_and_the_four_plane_figures() {
     let out = dir.path().join("fw");
     let o = granflow(&words(&format!(
         "framework --model stress-coefficient,savage1982,mu-i --preset table-6.3 --void-ratio 0.60:1.30:0.01 \
-         --shear-velocity 0.0247,0.247,1 --out {}",
+         --shear-velocity 0.0247,0.247,1 --set mu_i.static_friction=0.3819 --out {}",
         out.to_str().expect("path")
     )));
     assert!(o.status.success(), "{}", stderr(&o));

@@ -195,6 +195,10 @@ impl RunConfig {
                 "materials: at least one [[materials]] entry is required".into(),
             ));
         }
+        // Named as in the config (the engine's own checks say `species[k]`).
+        for (k, m) in cfg.materials.iter().enumerate() {
+            m.validate(&format!("materials[{k}]"))?;
+        }
         // Particles first (the skin default needs the largest diameter).
         let mut specs: Vec<ParticleSpec> = Vec::new();
         let mut fixed: Vec<bool> = Vec::new();
@@ -248,7 +252,33 @@ impl RunConfig {
                         path.display()
                     ))
                 })?;
+                for &t in fixed_types {
+                    if t == 0 || t > data.atom_types {
+                        return Err(DemError::OutOfRange {
+                            field: "particles.fixed_types".into(),
+                            value: t as f64,
+                            expected: format!("an atom type of the data file, [1, {}]", data.atom_types),
+                        });
+                    }
+                }
                 for a in &data.atoms {
+                    if a.atom_type == 0 || a.atom_type > data.atom_types {
+                        return Err(DemError::InvalidSetup(format!(
+                            "particles.path: atom {} has type {}, but the file declares {} atom types",
+                            a.id, a.atom_type, data.atom_types
+                        )));
+                    }
+                    for k in 0..3 {
+                        let x = a.position[k] * length_scale;
+                        let inside = (cfg.domain.lo[k]..=cfg.domain.hi[k]).contains(&x);
+                        if !cfg.domain.periodic[k] && !inside {
+                            return Err(DemError::InvalidSetup(format!(
+                                "particles.path: atom {} lies outside the domain along axis {k} ({x} m, \
+                                 domain [{}, {}] m, not periodic)",
+                                a.id, cfg.domain.lo[k], cfg.domain.hi[k]
+                            )));
+                        }
+                    }
                     let mut s = ParticleSpec::new(
                         a.position.map(|x| x * length_scale),
                         0.5 * a.diameter * length_scale,
@@ -268,6 +298,11 @@ impl RunConfig {
                     fixed.push(is_fixed);
                 }
             }
+        }
+        if specs.is_empty() {
+            return Err(DemError::InvalidSetup(
+                "particles: the config gives no particles (every class has count 0?)".into(),
+            ));
         }
         let dmax = specs.iter().map(|s| 2.0 * s.radius).fold(0.0, f64::max);
         let skin = cfg.skin.unwrap_or(0.1 * dmax);

@@ -45,7 +45,8 @@ pub struct ParameterSet {
     pub beta1: Option<Beta1Params>,
     /// A·D of Savage (1998); defaults to μ_cs² (so that Savage 1998's friction √(AD) is μ_cs).
     pub ad_product: Option<f64>,
-    /// μ(I) parameters; default [`MuI::JOP_2006`].
+    /// μ(I) parameters (required by `mu-i`: preset `jop-2006`, or `mu_i.*` keys of a patch,
+    /// whose missing keys take [`MuI::JOP_2006`]'s values).
     pub mu_i: Option<MuI>,
     /// Collisional–intermediate boundary line (framework plots and regime checks).
     pub cibl: Option<Cibl>,
@@ -180,7 +181,9 @@ impl ParameterSet {
                     .ok_or_else(|| missing("quasi_static_inertial_number", kind))?,
                 beta1: self.beta1.ok_or_else(|| missing("beta1", kind))?,
             }),
-            ModelKind::MuI => Rheology::MuI(self.mu_i.unwrap_or(MuI::JOP_2006)),
+            // No silent fallback: a set without μ(I) parameters (e.g. table-6.1) must not
+            // build Jop et al.'s under its own name.
+            ModelKind::MuI => Rheology::MuI(self.mu_i.ok_or_else(|| missing("mu_i", kind))?),
         };
         model.validate()?;
         if let Some(c) = &self.cibl {
@@ -223,6 +226,10 @@ mod tests {
         assert!(err.contains("restitution") && err.contains("savage1982"), "{err}");
         let err = preset("table-6.1").unwrap().build(ModelKind::StressCoefficient).unwrap_err().to_string();
         assert!(err.contains("random_loose_void_ratio"), "{err}");
+        // μ(I) from a set that has no μ(I) parameters: an error, not Jop et al. (2006) under the
+        // set's name.
+        let err = preset("table-6.1").unwrap().build(ModelKind::MuI).unwrap_err().to_string();
+        assert!(err.contains("mu_i") && err.contains("mu-i"), "{err}");
     }
 
     #[test]

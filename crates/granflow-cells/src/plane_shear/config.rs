@@ -353,7 +353,10 @@ impl PlaneShearConfig {
                 "measure.sample_every and measure.record_samples must be ≥ 1".into(),
             ));
         }
-        check_range("measure.region_margin", m.region_margin, 0.0, f64::INFINITY, false, true)?;
+        // The region starts at least one d_max thick between the two margins (it thins as the
+        // packing consolidates; a summary of an emptied region is refused at the end).
+        let max_margin = 0.5 * ((self.cell.height - 2.0) / DMAX_OVER_D - 1.0);
+        check_range("measure.region_margin", m.region_margin, 0.0, max_margin.max(0.0), false, false)?;
         check_range("measure.drift.z", m.drift.z, 0.0, f64::INFINITY, true, true)?;
         check_range(
             "measure.drift.relative_tolerance",

@@ -17,6 +17,14 @@ pub(crate) struct Accumulator {
 }
 
 impl PlaneShearCell {
+    /// The measurement region's current thickness, m.
+    pub(crate) fn region_thickness(&self) -> f64 {
+        let g = self.state.geometry;
+        let m = &self.state.config.measure;
+        let r = 0.5 * g.d;
+        (self.top_z() - r - m.region_margin * g.dmax) - (g.d + m.region_margin * g.dmax)
+    }
+
     pub(crate) fn take_sample(&mut self, bottom_v: f64) {
         let g = self.state.geometry;
         let m = &self.state.config.measure;

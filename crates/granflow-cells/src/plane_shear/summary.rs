@@ -213,7 +213,7 @@ impl PlaneShearCell {
         let rec_time = self.sim.time_step() * self.record_steps() as f64;
         let start = self.shear_records().len() - win.len();
         let ramp_time = self.ramp_total() as f64 * self.sim.time_step();
-        Ok(Summary {
+        let summary = Summary {
             void_ratio: e.into(),
             sigma_z: sz.into(),
             tau_xz: tau.into(),
@@ -255,7 +255,16 @@ impl PlaneShearCell {
             steps: self.sim.step_count(),
             particles: self.state.flow_ids.len(),
             layers: layers.count,
-        })
+        };
+        if let Some(name) = summary.first_non_finite() {
+            return Err(DemError::InvalidSetup(format!(
+                "summary: {name} is not finite over the steady window (an empty measurement region? \
+                 measure.region_margin = {} d_max leaves a region {:.3e} m thick)",
+                cfg.measure.region_margin,
+                self.region_thickness()
+            )));
+        }
+        Ok(summary)
     }
 }
 

@@ -19,7 +19,7 @@ use granflow_cells::driver::{self, DriverOptions};
 use granflow_cells::plane_shear::{Observables, Phase, PlaneShearCell, PlaneShearConfig, Summary};
 use granflow_plot::{Figure, Legend, Marker, Panel, Series};
 
-use crate::output::{CsvTable, atomic_write, create_out_dir, write_json};
+use crate::output::{CsvTable, Reuse, atomic_write, prepare_out_dir, write_json};
 use crate::settings::{SetArgs, read_config};
 
 /// Flags of `granflow dem plane-shear`.
@@ -47,13 +47,21 @@ pub struct Args {
     /// `--set control.sigma_z=2e5`).
     #[command(flatten)]
     pub set: SetArgs,
+    /// Replace the earlier plane-shear run in the output folder (its files only).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs `granflow dem plane-shear`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg: PlaneShearConfig = read_config(&args.config, &args.set.set)?;
     cfg.validate().with_context(|| format!("{}", args.config.display()))?;
-    create_out_dir(&args.out)?;
+    prepare_out_dir(
+        &args.out,
+        "dem plane-shear",
+        &["summary.json", "timeseries.csv", "profiles.csv", "checkpoint.bin", "*.png", "*.svg"],
+        Reuse::from_flags(args.resume, args.force)?,
+    )?;
     let threads = args.threads;
     super::with_threads(threads, move || run_in_pool(&cfg, &args))?
 }
@@ -358,6 +366,7 @@ consolidation_steps = 1000
             checkpoint_every: 3000,
             quiet: true,
             set: SetArgs::default(),
+            force: false,
         })
     }
 

@@ -15,7 +15,7 @@ use anyhow::{Context, bail};
 use granflow_dem::{Simulation, checkpoint, io};
 use serde::{Deserialize, Serialize};
 
-use crate::output::{atomic_write, create_out_dir, write_json};
+use crate::output::{Reuse, atomic_write, create_out_dir, prepare_out_dir, write_json};
 use crate::settings::{SetArgs, read_config};
 use granflow_dem::config::{ParticleSource, RunConfig};
 
@@ -40,7 +40,13 @@ pub struct Args {
     /// `--set particles.seed=7`).
     #[command(flatten)]
     set: SetArgs,
+    /// Replace the earlier `dem run` in the output folder (its files only).
+    #[arg(long)]
+    force: bool,
 }
+
+/// What `dem run` writes into its output folder (what `--force` removes).
+const DEM_RUN_OUTPUTS: &[&str] = &["thermo.csv", "summary.json", "checkpoint.bin", "vtk", "dump", "contacts"];
 
 /// Builds the simulation of a `dem run` config, reading its data file if it names one
 /// (relative to `base`, the config's folder).
@@ -123,12 +129,14 @@ fn snapshot(
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg: RunConfig = read_config(&args.config, &args.set.set)?;
     let base = args.config.parent().map(Path::to_path_buf).unwrap_or_default();
-    create_out_dir(&args.out)?;
+    prepare_out_dir(&args.out, "dem run", DEM_RUN_OUTPUTS, Reuse::from_flags(args.resume, args.force)?)?;
     let threads = args.threads.unwrap_or(cfg.run.threads);
     let out = args.out.clone();
     let resume = args.resume;
     let quiet = args.quiet;
+    let shown = args.config.display().to_string();
     super::with_threads(threads, move || run_in_pool(&cfg, &base, &out, resume, quiet))?
+        .with_context(|| shown)
 }
 
 fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bool) -> anyhow::Result<()> {
@@ -298,6 +306,7 @@ checkpoint_every = 300
             threads: Some(1),
             quiet: true,
             set: SetArgs::default(),
+            force: false,
         })
         .expect("run");
     }
