@@ -123,6 +123,11 @@ fn read_guess(path: &Path) -> anyhow::Result<GuessProfile> {
 
 /// Reads the named numeric columns of a CSV (missing column: all `None`; empty cell: `None`).
 /// Column `Z` is required.
+/// Most rows of a `--compare` or initial-guess CSV.
+const MAX_CSV_ROWS: usize = 1_000_000;
+/// Largest magnitude of a value in those files (dimensionless profiles).
+const MAX_CSV_VALUE: f64 = 1e6;
+
 fn read_columns(path: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<Option<f64>>>> {
     let mut rdr = csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
     let header = rdr.headers().with_context(|| format!("{}: no header", path.display()))?.clone();
@@ -137,18 +142,33 @@ fn read_columns(path: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<Option<f6
     }
     let mut cols = vec![Vec::new(); names.len()];
     for (line, rec) in rdr.records().enumerate() {
+        if line >= MAX_CSV_ROWS {
+            bail!("{}: more than {MAX_CSV_ROWS} rows", path.display());
+        }
         let rec = rec.with_context(|| format!("{}: row {}", path.display(), line + 2))?;
         for (k, i) in idx.iter().enumerate() {
             let v = match i.and_then(|i| rec.get(i)).map(str::trim) {
                 None | Some("") => None,
-                Some(s) => Some(s.parse::<f64>().with_context(|| {
-                    format!(
-                        "{}: row {}, column `{}`: `{s}` is not a number",
-                        path.display(),
-                        line + 2,
-                        names[k]
-                    )
-                })?),
+                Some(s) => {
+                    let v = s.parse::<f64>().with_context(|| {
+                        format!(
+                            "{}: row {}, column `{}`: `{s}` is not a number",
+                            path.display(),
+                            line + 2,
+                            names[k]
+                        )
+                    })?;
+                    // Dimensionless profile values are O(1–100); 1e308 once hung the plot.
+                    if !(v.is_finite() && v.abs() <= MAX_CSV_VALUE) {
+                        bail!(
+                            "{}: row {}, column `{}`: {v} is outside [-{MAX_CSV_VALUE:e}, {MAX_CSV_VALUE:e}]",
+                            path.display(),
+                            line + 2,
+                            names[k]
+                        );
+                    }
+                    Some(v)
+                }
             };
             cols[k].push(v);
         }
@@ -451,6 +471,39 @@ wall_friction_angle_deg = 22.5
         assert!(msg.contains("rheology.params.beta1.m2"), "{msg}");
         let typo_solver = format!("{GOOD}\n[solver]\ntolerence = 1e-9\n");
         assert!(config_error(&typo_solver).contains("tolerence"));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+        /// The CSV of `--compare` (and of `solver.initial_guess`): arbitrary bytes give columns
+        /// of finite, bounded numbers or an error naming the file, never a panic.
+        #[test]
+        fn compare_csv_of_arbitrary_bytes_never_panics(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..1024)) {
+            let dir = tempfile::tempdir().expect("tempdir");
+            let p = dir.path().join("m.csv");
+            std::fs::write(&p, &bytes).expect("write");
+            match read_columns(&p, &["Z", "u_hat"]) {
+                Ok(cols) => {
+                    for v in cols.iter().flatten().flatten() {
+                        proptest::prop_assert!(v.is_finite() && v.abs() <= MAX_CSV_VALUE);
+                    }
+                }
+                Err(e) => {
+                    let names_the_file = format!("{e:#}").contains("m.csv");
+                    proptest::prop_assert!(names_the_file);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn compare_values_that_cannot_be_a_profile_are_refused() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = dir.path().join("m.csv");
+        std::fs::write(&p, "Z,u_hat\n0.0,1e308\n").expect("write");
+        let e = format!("{:#}", read_columns(&p, &["Z", "u_hat"]).expect_err("1e308"));
+        assert!(e.contains("row 2") && e.contains("u_hat"), "{e}");
     }
 
     #[test]

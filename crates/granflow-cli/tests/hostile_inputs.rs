@@ -336,3 +336,49 @@ fn a_measurement_region_that_cannot_exist_is_refused() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("measure.region_margin") && err.contains("100"), "{err}");
 }
+
+#[test]
+fn loops_over_time_have_an_end_the_config_cannot_remove() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let ex = example("table-3.2-C.toml");
+    let ps = |name: &str, set: &str| {
+        let o = granflow(&[
+            "dem",
+            "plane-shear",
+            &ex,
+            "--out",
+            d.path().join(name).to_str().expect("utf-8"),
+            "--quiet",
+            "--set",
+            set,
+        ]);
+        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    // A huge sample_every once disabled max_shear_time: no record ever completed.
+    let (ok, err) = ps("a", "measure.sample_every=1000000000000");
+    assert!(!ok);
+    assert!(err.contains("measure.sample_every") && err.contains("record"), "{err}");
+    let (ok, err) = ps("a2", "measure.sample_every=10000000");
+    assert!(!ok);
+    assert!(err.contains("shear.min_average_time") && err.contains("records"), "{err}");
+    let (ok, err) = ps("b", "procedure.time_step=1e-30");
+    assert!(!ok);
+    assert!(err.contains("shear.max_shear_time") && err.contains("steps"), "{err}");
+    // The incline solver: a node count it cannot solve, a tolerance that means nothing.
+    let inc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/incline/table-6.5.toml");
+    for (set, key) in
+        [("geometry.nodes=100000", "geometry.nodes"), ("solver.tolerance=1e308", "solver.tolerance")]
+    {
+        let o = granflow(&[
+            "incline",
+            inc.to_str().expect("utf-8"),
+            "--out",
+            d.path().join(key).to_str().expect("utf-8"),
+            "--set",
+            set,
+        ]);
+        assert!(!o.status.success(), "{set} accepted");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(key), "{set}: {err}");
+    }
+}

@@ -118,6 +118,10 @@ impl FlowModel {
     }
 }
 
+/// Most nodes a profile may have (beyond, the discrete equations cannot be solved to a useful
+/// tolerance in double precision; see [`InclineProblem::validate`]).
+pub const MAX_NODES: usize = 1000;
+
 /// Geometry of the layer and the material constants that make the problem dimensional.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Geometry {
@@ -127,7 +131,8 @@ pub struct Geometry {
     /// (the thesis's cases use N = H/d nodes and h = N − 1: docs/thesis-conventions.md, "Node count
     /// and depth ratio"), > 0.
     pub depth_ratio: f64,
-    /// N: number of nodes, ≥ 5 (the one-sided stencils of Eq. 6.24–6.25 use three nodes).
+    /// N: number of nodes, in [5, [`MAX_NODES`]] (the one-sided stencils of Eq. 6.24–6.25 use
+    /// three nodes).
     pub nodes: usize,
     /// d: particle diameter, m, > 0.
     pub diameter: f64,
@@ -174,7 +179,10 @@ impl InclineProblem {
             "degrees",
         )?;
         check_range("geometry.depth_ratio", g.depth_ratio, (0.0, f64::INFINITY), (false, false), "")?;
-        check_range("geometry.nodes", g.nodes as f64, (5.0, 1e6), (true, true), "")?;
+        // Measured on Table 6.5: N = 1000 converges in 0.4 s; N = 2000 and 4000 stall at the
+        // round-off floor of the energy rows (max|E| ≈ 2e-9, which grows as N²) after 45–60 s of
+        // continuation. Beyond 1000 nodes a solve cannot be meant.
+        check_range("geometry.nodes", g.nodes as f64, (5.0, MAX_NODES as f64), (true, true), "")?;
         check_range("geometry.diameter", g.diameter, (0.0, f64::INFINITY), (false, false), "m")?;
         check_range("geometry.density", g.density, (0.0, f64::INFINITY), (false, false), "kg/m³")?;
         check_range("geometry.gravity", g.gravity, (0.0, f64::INFINITY), (false, false), "m/s²")?;

@@ -226,18 +226,15 @@ pub fn solve(
     options: &SolverOptions,
     guess: Option<&GuessProfile>,
 ) -> Result<SolveResult> {
-    crate::error::check_range(
-        "solver.tolerance",
-        options.tolerance,
-        (0.0, f64::INFINITY),
-        (false, false),
-        "",
-    )?;
+    // The rows are scaled to O(1) at the automatic guess (App. B), so a tolerance above 1e-3
+    // would call an unconverged iterate converged (1e308 once reported "converged in 0
+    // iterations" at R1 = 73).
+    crate::error::check_range("solver.tolerance", options.tolerance, (0.0, 1e-3), (false, true), "")?;
     crate::error::check_range(
         "solver.max_iterations",
         options.max_iterations as f64,
-        (1.0, f64::INFINITY),
-        (true, false),
+        (1.0, 10_000.0),
+        (true, true),
         "",
     )?;
     crate::error::check_range("solver.min_step", options.min_step, (0.0, 1.0), (false, false), "")?;

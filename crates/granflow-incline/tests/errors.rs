@@ -18,7 +18,8 @@ fn out_of_range_parameters_are_named() {
     let cases: Vec<(Modify, &str, &str)> = vec![
         (Box::new(|p| p.geometry.inclination = 0.0), "geometry.angle_deg", "(0, 90) degrees"),
         (Box::new(|p| p.geometry.inclination = f64::NAN), "geometry.angle_deg", "(0, 90)"),
-        (Box::new(|p| p.geometry.nodes = 4), "geometry.nodes", "[5, 1000000]"),
+        (Box::new(|p| p.geometry.nodes = 4), "geometry.nodes", "[5, 1000]"),
+        (Box::new(|p| p.geometry.nodes = 100_000), "geometry.nodes", "[5, 1000]"),
         (Box::new(|p| p.geometry.depth_ratio = -1.0), "geometry.depth_ratio", "(0, ∞)"),
         (Box::new(|p| p.geometry.diameter = 0.0), "geometry.diameter", "(0, ∞) m"),
         (Box::new(|p| p.geometry.density = -2500.0), "geometry.density", "kg/m³"),
@@ -71,6 +72,9 @@ fn bad_solver_options_are_named() {
     let p = thesis_case("6.5");
     for (opts, name) in [
         (SolverOptions { tolerance: 0.0, ..SolverOptions::default() }, "solver.tolerance"),
+        // 1e308 once reported "converged in 0 iterations" with R1 = 73.
+        (SolverOptions { tolerance: 1e308, ..SolverOptions::default() }, "solver.tolerance"),
+        (SolverOptions { max_iterations: 1_000_000, ..SolverOptions::default() }, "solver.max_iterations"),
         (SolverOptions { max_iterations: 0, ..SolverOptions::default() }, "solver.max_iterations"),
         (SolverOptions { min_step: 1.0, ..SolverOptions::default() }, "solver.min_step"),
     ] {

@@ -11,6 +11,14 @@ use granflow_dem::insertion::SizeClass;
 use granflow_dem::material::{Material, Mixing};
 use granflow_dem::problems::app_a1_size_classes;
 
+/// Fewest records the shortest averaging window (`shear.min_average_time`) must hold: fewer give
+/// no standard error at all (the thesis-length windows hold hundreds; the block averaging flags
+/// windows too short for a converged error in `unconverged_errors`).
+pub const MIN_WINDOW_RECORDS: usize = 4;
+
+/// Most steps of shearing one run may take (`shear.max_shear_time` / Δt).
+pub const MAX_SHEAR_STEPS: u64 = 10_000_000_000;
+
 /// App. A.1's nominal particle diameter `d_` = 0.04 m, to which its radius classes belong.
 pub const APP_A1_NOMINAL_DIAMETER: f64 = 0.04;
 /// Count-mean diameter of App. A.1's classes as listed (2 × the radii, counts from the id
@@ -352,6 +360,12 @@ impl PlaneShearConfig {
             return Err(DemError::InvalidSetup(
                 "measure.sample_every and measure.record_samples must be ≥ 1".into(),
             ));
+        }
+        if m.sample_every.saturating_mul(m.record_samples) > 1_000_000_000 {
+            return Err(DemError::InvalidSetup(format!(
+                "measure.sample_every × measure.record_samples = {} × {} is more than 10⁹ steps per record",
+                m.sample_every, m.record_samples
+            )));
         }
         // The region starts at least one d_max thick between the two margins (it thins as the
         // packing consolidates; a summary of an emptied region is refused at the end).

@@ -82,6 +82,29 @@ impl PlaneShearCell {
                 sim.set_time_step_from_safety_factor(config.procedure.safety_factor)?;
             }
         }
+        // Every loop over time has an end the config cannot remove: the averaging window must
+        // hold enough records for the block-averaged errors, and the run a bounded number of
+        // steps (a huge sample_every or a tiny time step would otherwise run for ever).
+        let dt = sim.time_step();
+        let record_seconds = dt * (config.measure.sample_every * config.measure.record_samples) as f64;
+        let window_records = config.shear.min_average_time / record_seconds;
+        if window_records.is_nan() || window_records < MIN_WINDOW_RECORDS as f64 {
+            return Err(DemError::InvalidSetup(format!(
+                "measure.sample_every × measure.record_samples = {} steps of {dt:.3e} s make one record of \
+                 {record_seconds:.3e} s, so shear.min_average_time = {} s holds {window_records:.1} records; \
+                 at least {MIN_WINDOW_RECORDS} are needed",
+                config.measure.sample_every * config.measure.record_samples,
+                config.shear.min_average_time
+            )));
+        }
+        let max_time = config.shear.max_shear_time.unwrap_or(4.0 * config.shear.min_shear_time);
+        let max_steps = max_time / dt;
+        if max_steps.is_nan() || max_steps > MAX_SHEAR_STEPS as f64 {
+            return Err(DemError::InvalidSetup(format!(
+                "shear.max_shear_time = {max_time} s is {max_steps:.3e} steps of {dt:.3e} s, more than the \
+                 {MAX_SHEAR_STEPS} one run may take (procedure.time_step too small?)"
+            )));
+        }
         for (&id, &rf) in flow_ids.iter().zip(&full_radius) {
             let k = sim.index_of(id).expect("just added");
             sim.set_radius(k, 0.5 * rf)?;
