@@ -382,3 +382,64 @@ fn loops_over_time_have_an_end_the_config_cannot_remove() {
         assert!(err.contains(key), "{set}: {err}");
     }
 }
+
+/// `kill -9` at several moments of a run, then `--resume` (or a fresh start when no checkpoint
+/// was written yet): the finished run's thermo.csv and final state equal an uninterrupted run's
+/// byte for byte. Where each kill lands depends on the machine's speed; the guarantee holds at
+/// any point, so the test cannot fail spuriously.
+#[test]
+fn kill_9_at_any_moment_and_resume_gives_the_uninterrupted_run() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let ex = example("granular-gas.toml");
+    let sets = ["run.duration=0.003", "output.checkpoint_every=50", "output.thermo_every=50"];
+    let args = |out: &Path, extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> =
+            ["dem", "run", ex.as_str(), "--out", out.to_str().expect("utf-8"), "--quiet", "--threads", "1"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        for s in sets {
+            a.push("--set".into());
+            a.push(s.into());
+        }
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let reference = d.path().join("reference");
+    let t0 = std::time::Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_granflow")).args(args(&reference, &[])).output().expect("run");
+    let wall = t0.elapsed();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let final_state = |dir: &Path| -> serde_json::Value {
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary"))
+                .expect("json");
+        s["final"].clone()
+    };
+    let thermo = std::fs::read(reference.join("thermo.csv")).expect("thermo");
+    // Kills spread over the reference run's wall time (start-up, first checkpoints, the end).
+    for (k, fraction) in [0.1, 0.3, 0.5, 0.7, 0.9].into_iter().enumerate() {
+        let delay = wall.mul_f64(fraction);
+        let out = d.path().join(format!("killed-{k}"));
+        let mut child =
+            Command::new(env!("CARGO_BIN_EXE_granflow")).args(args(&out, &[])).spawn().expect("spawn");
+        std::thread::sleep(delay);
+        let _ = child.kill(); // SIGKILL; harmless if the run has already finished
+        let _ = child.wait();
+        let again = if out.join("checkpoint.bin").exists() { "--resume" } else { "--force" };
+        let finished = out.join("summary.json").exists();
+        eprintln!(
+            "kill {k} after {delay:?}: {again}{}",
+            if finished { " (the run had finished)" } else { "" }
+        );
+        let o =
+            Command::new(env!("CARGO_BIN_EXE_granflow")).args(args(&out, &[again])).output().expect("rerun");
+        assert!(o.status.success(), "kill {k} then {again}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            std::fs::read(out.join("thermo.csv")).expect("thermo"),
+            thermo,
+            "kill {k}: thermo.csv differs"
+        );
+        assert_eq!(final_state(&out), final_state(&reference), "kill {k}: final state differs");
+    }
+}
