@@ -9,6 +9,15 @@ fn granflow(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_granflow")).args(args).output().expect("run granflow")
 }
 
+/// Runs granflow, which must fail without a panic; returns its stderr.
+fn refused(args: &[&str]) -> String {
+    let o = granflow(args);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(!o.status.success(), "accepted: granflow {}", args.join(" "));
+    assert!(!err.contains("panicked"), "panic: {err}");
+    err
+}
+
 fn example(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dem").join(name).display().to_string()
 }
@@ -203,9 +212,7 @@ fn framework_limits_its_total_rows_and_its_void_ratios() {
 
 #[test]
 fn more_threads_than_cores_are_refused() {
-    let o = granflow(&["dem", "bench", "shear-cell", "--steps", "1", "--threads", "2000"]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = refused(&["dem", "bench", "shear-cell", "--steps", "1", "--threads", "2000"]);
     assert!(err.contains("--threads 2000") && err.contains("cores"), "{err}");
 }
 
@@ -256,7 +263,7 @@ fn no_particles_is_said_as_such() {
 
 #[test]
 fn mu_i_needs_mu_i_parameters_instead_of_borrowing_another_preset_s_name() {
-    let o = granflow(&[
+    let err = refused(&[
         "state",
         "--model",
         "mu-i",
@@ -267,8 +274,6 @@ fn mu_i_needs_mu_i_parameters_instead_of_borrowing_another_preset_s_name() {
         "--shear-velocity",
         "1",
     ]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("mu_i") && err.contains("table-6.1"), "{err}");
 }
 
@@ -322,7 +327,7 @@ fn an_output_folder_holding_a_run_is_refused_without_force_or_resume() {
 fn a_measurement_region_that_cannot_exist_is_refused() {
     let d = tempfile::tempdir().expect("tempdir");
     let ex = example("table-3.2-C.toml");
-    let o = granflow(&[
+    let err = refused(&[
         "dem",
         "plane-shear",
         &ex,
@@ -332,8 +337,6 @@ fn a_measurement_region_that_cannot_exist_is_refused() {
         "--set",
         "measure.region_margin=100",
     ]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("measure.region_margin") && err.contains("100"), "{err}");
 }
 
