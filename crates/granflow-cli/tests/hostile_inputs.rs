@@ -446,3 +446,44 @@ fn kill_9_at_any_moment_and_resume_gives_the_uninterrupted_run() {
         assert_eq!(final_state(&out), final_state(&reference), "kill {k}: final state differs");
     }
 }
+
+#[test]
+fn a_plane_shear_time_step_above_the_critical_one_and_absurd_materials_are_refused() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let ex = example("table-3.2-C.toml");
+    let out = |name: &str| d.path().join(name).display().to_string();
+    let err = refused(&[
+        "dem",
+        "plane-shear",
+        &ex,
+        "--out",
+        &out("a"),
+        "--quiet",
+        "--set",
+        "procedure.time_step=1e-3",
+    ]);
+    assert!(err.contains("procedure.time_step") && err.contains("critical time step"), "{err}");
+    let err = refused(&[
+        "dem",
+        "plane-shear",
+        &ex,
+        "--out",
+        &out("b"),
+        "--quiet",
+        "--set",
+        "material={ density = 1e308, youngs_modulus = 3.25e9, poisson_ratio = 0.34, friction = 0.6, restitution = 0.75 }",
+    ]);
+    assert!(err.contains("density") && err.contains("1000000"), "{err}");
+    let gas = example("granular-gas.toml");
+    let err = refused(&[
+        "dem",
+        "run",
+        &gas,
+        "--out",
+        &out("c"),
+        "--quiet",
+        "--set",
+        "materials=[{ density = 2500.0, youngs_modulus = 1e308, poisson_ratio = 0.23, friction = 0.3, restitution = 0.9 }]",
+    ]);
+    assert!(err.contains("materials[0].youngs_modulus"), "{err}");
+}

@@ -43,13 +43,29 @@ impl Material {
 
     /// Checks every field against its valid range; `name` prefixes the field names in errors.
     pub fn validate(&self, name: &str) -> Result<(), DemError> {
-        check_range(&format!("{name}.density"), self.density, 0.0, f64::INFINITY, true, true)?;
-        check_range(&format!("{name}.youngs_modulus"), self.youngs_modulus, 0.0, f64::INFINITY, true, true)?;
+        // Upper bounds far beyond any granular material (osmium 2.26·10⁴ kg/m³, diamond
+        // 1.2·10¹² Pa, friction coefficients of order 1) that still refuse a mistyped 1e308.
+        check_range(&format!("{name}.density"), self.density, 0.0, MAX_DENSITY, true, false)?;
+        check_range(
+            &format!("{name}.youngs_modulus"),
+            self.youngs_modulus,
+            0.0,
+            MAX_YOUNGS_MODULUS,
+            true,
+            false,
+        )?;
         check_range(&format!("{name}.poisson_ratio"), self.poisson_ratio, 0.0, 0.5, false, true)?;
-        check_range(&format!("{name}.friction"), self.friction, 0.0, f64::INFINITY, false, true)?;
+        check_range(&format!("{name}.friction"), self.friction, 0.0, MAX_FRICTION, false, false)?;
         check_range(&format!("{name}.restitution"), self.restitution, 0.0, 1.0, true, false)
     }
 }
+
+/// Largest density accepted, kg/m³.
+pub const MAX_DENSITY: f64 = 1e6;
+/// Largest Young's modulus accepted, Pa.
+pub const MAX_YOUNGS_MODULUS: f64 = 1e14;
+/// Largest friction coefficient accepted.
+pub const MAX_FRICTION: f64 = 100.0;
 
 /// How the elastic constants of two materials combine into one Hertz-Mindlin contact.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -153,9 +153,13 @@ pub struct ProcedureSection {
     /// Δt as a fraction of the Rayleigh step, in (0, 1] (App. A.1 `Safety_fac` 0.25).
     #[serde(default = "quarter")]
     pub safety_factor: f64,
-    /// Or an explicit Δt, s (overrides `safety_factor`).
+    /// Or an explicit Δt, s (overrides `safety_factor`); at most the critical step unless
+    /// `allow_large_time_step`.
     #[serde(default)]
     pub time_step: Option<f64>,
+    /// Accept an explicit `time_step` above the critical one (default false).
+    #[serde(default)]
+    pub allow_large_time_step: bool,
     /// Growth stages from half to full size, ≥ 1 (default 20).
     #[serde(default = "twenty")]
     pub growth_stages: u32,
@@ -191,6 +195,7 @@ impl Default for ProcedureSection {
         Self {
             safety_factor: 0.25,
             time_step: None,
+            allow_large_time_step: false,
             growth_stages: 20,
             growth_steps: 200,
             consolidation_steps: 5000,

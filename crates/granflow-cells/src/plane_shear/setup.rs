@@ -77,7 +77,20 @@ impl PlaneShearCell {
             full_radius.push(2.0 * p.radius);
         }
         match config.procedure.time_step {
-            Some(dt) => sim.set_time_step(dt)?,
+            Some(dt) => {
+                sim.set_time_step(dt)?;
+                let critical = sim.critical_time_step();
+                if dt > critical && !config.procedure.allow_large_time_step {
+                    return Err(DemError::OutOfRange {
+                        field: "procedure.time_step".into(),
+                        value: dt,
+                        expected: format!(
+                            "at most the critical time step {critical:.4e} s of the grown packing (use \
+                             procedure.safety_factor, or set procedure.allow_large_time_step = true)"
+                        ),
+                    });
+                }
+            }
             None => {
                 sim.set_time_step_from_safety_factor(config.procedure.safety_factor)?;
             }
