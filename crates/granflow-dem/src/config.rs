@@ -333,20 +333,12 @@ impl RunConfig {
             sim.add_particle(s)?;
         }
         match (cfg.run.time_step, cfg.run.safety_factor) {
-            (Some(dt), None) => {
-                sim.set_time_step(dt)?;
-                let critical = sim.critical_time_step();
-                if dt > critical && !cfg.run.allow_large_time_step {
-                    return Err(DemError::OutOfRange {
-                        field: "run.time_step".into(),
-                        value: dt,
-                        expected: format!(
-                            "at most the critical time step {critical:.4e} s of these particles and this \
-                             contact law (use run.safety_factor, or set run.allow_large_time_step = true)"
-                        ),
-                    });
-                }
-            }
+            (Some(dt), None) => sim.set_explicit_time_step(
+                dt,
+                cfg.run.allow_large_time_step,
+                "run.time_step",
+                "run.safety_factor",
+            )?,
             (None, sf) => {
                 sim.set_time_step_from_safety_factor(sf.unwrap_or(0.25))?;
             }

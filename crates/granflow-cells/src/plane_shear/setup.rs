@@ -77,20 +77,12 @@ impl PlaneShearCell {
             full_radius.push(2.0 * p.radius);
         }
         match config.procedure.time_step {
-            Some(dt) => {
-                sim.set_time_step(dt)?;
-                let critical = sim.critical_time_step();
-                if dt > critical && !config.procedure.allow_large_time_step {
-                    return Err(DemError::OutOfRange {
-                        field: "procedure.time_step".into(),
-                        value: dt,
-                        expected: format!(
-                            "at most the critical time step {critical:.4e} s of the grown packing (use \
-                             procedure.safety_factor, or set procedure.allow_large_time_step = true)"
-                        ),
-                    });
-                }
-            }
+            Some(dt) => sim.set_explicit_time_step(
+                dt,
+                config.procedure.allow_large_time_step,
+                "procedure.time_step",
+                "procedure.safety_factor",
+            )?,
             None => {
                 sim.set_time_step_from_safety_factor(config.procedure.safety_factor)?;
             }

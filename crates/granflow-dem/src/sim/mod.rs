@@ -402,6 +402,33 @@ impl Simulation {
         Ok(())
     }
 
+    /// Sets an explicit time step from a config key `field` (e.g. `run.time_step`), refused
+    /// above [`Simulation::critical_time_step`] unless `allow_above_critical` (the contacts are
+    /// then not resolved and the run blows up); the error names the key, the critical step and
+    /// `safety_factor_key`, the config's alternative.
+    pub fn set_explicit_time_step(
+        &mut self,
+        dt: f64,
+        allow_above_critical: bool,
+        field: &str,
+        safety_factor_key: &str,
+    ) -> Result<(), DemError> {
+        check_range(field, dt, 0.0, f64::INFINITY, true, true)?;
+        let critical = self.critical_time_step();
+        if dt > critical && !allow_above_critical {
+            let section = field.rsplit_once('.').map_or("", |(s, _)| s);
+            return Err(DemError::OutOfRange {
+                field: field.into(),
+                value: dt,
+                expected: format!(
+                    "at most the critical time step {critical:.4e} s of these particles and this contact law \
+                     (use {safety_factor_key}, or set {section}.allow_large_time_step = true)"
+                ),
+            });
+        }
+        self.set_time_step(dt)
+    }
+
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
         self.time
