@@ -22,8 +22,8 @@ fn example(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dem").join(name).display().to_string()
 }
 
-/// Runs `dem run` on an example (its text edited by `edit`) with `--set` overrides; returns
-/// (success, stderr, out folder).
+/// Runs `dem run` on an example (its text edited by `edit`) with `--set` overrides (entries
+/// starting with `--` are passed as flags); returns (success, stderr, out folder).
 fn dem_run_edited(
     dir: &Path,
     name: &str,
@@ -37,7 +37,9 @@ fn dem_run_edited(
     let cfg = cfg.display().to_string();
     let mut args = vec!["dem", "run", cfg.as_str(), "--out", out.to_str().expect("utf-8"), "--quiet"];
     for s in sets {
-        args.push("--set");
+        if !s.starts_with("--") {
+            args.push("--set");
+        }
         args.push(s);
     }
     let o = granflow(&args);
@@ -63,13 +65,17 @@ fn an_explicit_time_step_above_the_critical_one_is_refused_naming_both() {
         let (ok, err, out) = dem_run_edited(d.path(), name, explicit_step(dt), &[]);
         assert!(!ok, "{name}: accepted");
         assert!(err.contains("run.time_step") && err.contains("critical time step"), "{name}: {err}");
+        assert!(err.contains("--allow-large-time-step"), "{name}: {err}");
         assert!(!out.join("summary.json").exists());
-        // Allowed explicitly, the blow-up is caught by the engine's health check instead.
-        let (ok, err, out) =
-            dem_run_edited(d.path(), name, explicit_step(dt), &["run.allow_large_time_step=true"]);
-        assert!(!ok, "{name}: a blown-up run exited 0");
-        assert!(err.contains("unstable run"), "{name}: {err}");
-        assert!(!out.join("summary.json").exists());
+        // Allowed explicitly (by the key or the flag), a warning names the ratio and the
+        // blow-up is caught by the engine's health check instead.
+        for allow in ["run.allow_large_time_step=true", "--allow-large-time-step"] {
+            let (ok, err, out) = dem_run_edited(d.path(), name, explicit_step(dt), &[allow]);
+            assert!(!ok, "{name}: a blown-up run exited 0");
+            assert!(err.contains("warning: run.time_step") && err.contains("times the critical"), "{err}");
+            assert!(err.contains("unstable run"), "{name}: {err}");
+            assert!(!out.join("summary.json").exists());
+        }
     }
 }
 
@@ -463,6 +469,21 @@ fn a_plane_shear_time_step_above_the_critical_one_and_absurd_materials_are_refus
         "procedure.time_step=1e-3",
     ]);
     assert!(err.contains("procedure.time_step") && err.contains("critical time step"), "{err}");
+    // Allowed by the flag: a warning with the ratio to the grown packing's critical step, then
+    // the blow-up stops the run.
+    let err = refused(&[
+        "dem",
+        "plane-shear",
+        &ex,
+        "--out",
+        &out("a2"),
+        "--quiet",
+        "--allow-large-time-step",
+        "--set",
+        "procedure.time_step=1e-3",
+    ]);
+    assert!(err.contains("warning: procedure.time_step = 1e-3 s is 19.21 times"), "{err}");
+    assert!(!Path::new(&out("a2")).join("summary.json").exists());
     let err = refused(&[
         "dem",
         "plane-shear",

@@ -249,6 +249,19 @@ impl PlaneShearCell {
         self.state.geometry.dmax
     }
 
+    /// The critical time step of the grown packing, s (every flowing sphere at its full size,
+    /// as `procedure.time_step` is checked against it; [`Simulation::critical_time_step`]).
+    pub fn full_size_critical_time_step(&self) -> f64 {
+        let mut grown = self.sim.clone();
+        for (&id, &rf) in self.state.flow_ids.iter().zip(&self.state.full_radius) {
+            if let Some(k) = grown.index_of(id) {
+                // A full radius was accepted when the sphere was added, so this cannot fail.
+                let _ = grown.set_radius(k, rf);
+            }
+        }
+        grown.critical_time_step()
+    }
+
     /// Steps of one record.
     pub fn record_steps(&self) -> u64 {
         self.state.config.measure.sample_every * self.state.config.measure.record_samples

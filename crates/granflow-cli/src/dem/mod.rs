@@ -36,6 +36,18 @@ pub fn read_data_file(path: &std::path::Path) -> anyhow::Result<granflow_dem::io
     data.with_context(|| format!("reading data file {}", path.display()))
 }
 
+/// Prints a warning naming the ratio when a time step `dt` (from the config key `field`,
+/// accepted with `allow_large_time_step`) is above the `critical` time step.
+pub fn warn_above_critical(dt: f64, critical: f64, field: &str) {
+    if dt > critical {
+        eprintln!(
+            "warning: {field} = {dt:e} s is {:.2} times the critical time step {critical:.4e} s: \
+             contacts are not resolved and the run may blow up (the health check stops it if it does)",
+            dt / critical
+        );
+    }
+}
+
 /// Runs `f` on a rayon pool with `threads` threads (0 = rayon's default: all cores).
 pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
     // More workers than cores only adds contention (2000 threads took a minute for what one

@@ -50,11 +50,16 @@ pub struct Args {
     /// Replace the earlier plane-shear run in the output folder (its files only).
     #[arg(long)]
     pub force: bool,
+    /// Accept an explicit `procedure.time_step` above the critical one (with a warning naming
+    /// the ratio); the same as `--set procedure.allow_large_time_step=true`.
+    #[arg(long)]
+    pub allow_large_time_step: bool,
 }
 
 /// Runs `granflow dem plane-shear`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg: PlaneShearConfig = read_config(&args.config, &args.set.set)?;
+    let mut cfg: PlaneShearConfig = read_config(&args.config, &args.set.set)?;
+    cfg.procedure.allow_large_time_step |= args.allow_large_time_step;
     cfg.validate().with_context(|| format!("{}", args.config.display()))?;
     prepare_out_dir(
         &args.out,
@@ -95,7 +100,13 @@ fn run_in_pool(cfg: &PlaneShearConfig, args: &Args) -> anyhow::Result<()> {
         cell.set_run_length(&cfg.shear)?;
         (cell, clock)
     } else {
-        (PlaneShearCell::new(cfg.clone())?, RunClock::default())
+        let cell = PlaneShearCell::new(cfg.clone())?;
+        super::warn_above_critical(
+            cell.sim.time_step(),
+            cell.full_size_critical_time_step(),
+            "procedure.time_step",
+        );
+        (cell, RunClock::default())
     };
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
@@ -367,6 +378,7 @@ consolidation_steps = 1000
             quiet: true,
             set: SetArgs::default(),
             force: false,
+            allow_large_time_step: false,
         })
     }
 

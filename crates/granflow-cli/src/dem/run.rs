@@ -43,6 +43,10 @@ pub struct Args {
     /// Replace the earlier `dem run` in the output folder (its files only).
     #[arg(long)]
     force: bool,
+    /// Accept an explicit `run.time_step` above the critical one (with a warning naming the
+    /// ratio); the same as `--set run.allow_large_time_step=true`.
+    #[arg(long)]
+    allow_large_time_step: bool,
 }
 
 /// What `dem run` writes into its output folder (what `--force` removes).
@@ -127,7 +131,8 @@ fn snapshot(
 
 /// Runs `granflow dem run`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg: RunConfig = read_config(&args.config, &args.set.set)?;
+    let mut cfg: RunConfig = read_config(&args.config, &args.set.set)?;
+    cfg.run.allow_large_time_step |= args.allow_large_time_step;
     let base = args.config.parent().map(Path::to_path_buf).unwrap_or_default();
     prepare_out_dir(&args.out, "dem run", DEM_RUN_OUTPUTS, Reuse::from_flags(args.resume, args.force)?)?;
     let threads = args.threads.unwrap_or(cfg.run.threads);
@@ -150,7 +155,9 @@ fn run_in_pool(cfg: &RunConfig, base: &Path, out: &Path, resume: bool, quiet: bo
             postcard::from_bytes(&user).context("decoding the thermo rows of the checkpoint")?;
         (sim, prog)
     } else {
-        (build(cfg, base)?, Progress::default())
+        let sim = build(cfg, base)?;
+        super::warn_above_critical(sim.time_step(), sim.critical_time_step(), "run.time_step");
+        (sim, Progress::default())
     };
     let dt = sim.time_step();
     let total = match (cfg.run.steps, cfg.run.duration) {
@@ -307,6 +314,7 @@ checkpoint_every = 300
             quiet: true,
             set: SetArgs::default(),
             force: false,
+            allow_large_time_step: false,
         })
         .expect("run");
     }

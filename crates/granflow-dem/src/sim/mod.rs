@@ -422,7 +422,8 @@ impl Simulation {
                 value: dt,
                 expected: format!(
                     "at most the critical time step {critical:.4e} s of these particles and this contact law \
-                     (use {safety_factor_key}, or set {section}.allow_large_time_step = true)"
+                     (use {safety_factor_key}, or allow it with {section}.allow_large_time_step = true, \
+                     the CLI's --allow-large-time-step)"
                 ),
             });
         }
