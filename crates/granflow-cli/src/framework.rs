@@ -11,7 +11,7 @@ use granflow_rheology::{ModelKind, ParameterSet, Rheology};
 use serde::Serialize;
 
 use crate::output::{CsvTable, Reuse, prepare_out_dir, write_json};
-use crate::rheology_args::{CSV_HEADER, ModelArgs, StateRecord, parse_model, positive};
+use crate::rheology_args::{CSV_HEADER, ModelArgs, StateRecord, csv_cells, parse_model, positive};
 
 /// Flags of `granflow framework`.
 #[derive(Debug, clap::Args)]
@@ -169,7 +169,7 @@ pub fn write_framework(args: &Args) -> anyhow::Result<String> {
             .map(|&gd| es.iter().map(|&e| StateRecord::evaluate(model, e, gd, rho, d)).collect())
             .collect();
         for rec in records.iter().flatten() {
-            table.row(rec.csv_cells())?;
+            table.row(csv_cells(rec))?;
             rows += 1;
             invalid += usize::from(!rec.is_valid());
             flagged += usize::from(rec.flags > 0);

@@ -16,9 +16,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use granflow_incline::{GuessProfile, InclineConfig, Profile, SolveResult, solve};
+use granflow_incline::{GuessProfile, InclineConfig, InclineSummary, Profile, SolveResult, solve};
 use granflow_plot::{Figure, Marker, Panel, Series};
-use serde::Serialize;
 
 use crate::output::{CsvTable, Reuse, cell, prepare_out_dir, write_json};
 use crate::settings::{SetArgs, read_config};
@@ -69,40 +68,6 @@ pub const PROFILE_HEADER: [&str; 20] = [
     "energy_flux_W_per_m2",
     "inertial_number",
 ];
-
-/// summary.json.
-#[derive(Debug, Serialize)]
-struct Summary {
-    converged: bool,
-    outcome: &'static str,
-    iterations: usize,
-    residual_max: f64,
-    residual_scaled: f64,
-    slip_velocity_hat: Option<f64>,
-    surface_velocity_hat: Option<f64>,
-    wall_seconds: f64,
-    tolerance: f64,
-    model: &'static str,
-    preset: String,
-    nodes: usize,
-    depth_ratio: f64,
-    angle_deg: f64,
-    slip_velocity_m_per_s: Option<f64>,
-    surface_velocity_m_per_s: Option<f64>,
-    mass_flow_rate_kg_per_m_s: Option<f64>,
-    base_solid_fraction: Option<f64>,
-    surface_solid_fraction: Option<f64>,
-    max_temperature_hat: Option<f64>,
-    max_temperature_height_hat: Option<f64>,
-    residual_scaled_when_max_below_1e_2: Option<f64>,
-    residual_scaled_when_max_below_1e_3: Option<f64>,
-    continuation_steps: usize,
-    continuation_parameter: Option<&'static str>,
-    automatic_guess: bool,
-    restricted_nodes: Vec<usize>,
-    message: Option<String>,
-    config: String,
-}
 
 /// Reads the initial-guess CSV (header with at least Z, v_s, u_hat and, for kinetic models, T_hat).
 fn read_guess(path: &Path) -> anyhow::Result<GuessProfile> {
@@ -289,45 +254,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let wall_seconds = start.elapsed().as_secs_f64();
     let report = &result.report;
     let profile = if report.converged() { Some(result.profile()?) } else { None };
-    let g = &problem.geometry;
-    let vscale = problem.velocity_scale();
-    let max_t = profile.as_ref().and_then(|p| {
-        p.points
-            .iter()
-            .filter_map(|q| q.temperature_hat.map(|t| (t, q.height_hat)))
-            .max_by(|a, b| a.0.total_cmp(&b.0))
-    });
-    let summary = Summary {
-        converged: report.converged(),
-        outcome: report.outcome.as_str(),
-        iterations: report.iterations,
-        residual_max: report.residual_max,
-        residual_scaled: report.residual_scaled,
-        slip_velocity_hat: profile.as_ref().map(Profile::slip_velocity_hat),
-        surface_velocity_hat: profile.as_ref().map(Profile::surface_velocity_hat),
+    let summary = InclineSummary::new(
+        &config,
+        &result,
+        profile.as_ref(),
+        options.tolerance,
         wall_seconds,
-        tolerance: options.tolerance,
-        model: problem.model.name(),
-        preset: config.rheology.preset.clone(),
-        nodes: g.nodes,
-        depth_ratio: g.depth_ratio,
-        angle_deg: g.inclination.to_degrees(),
-        slip_velocity_m_per_s: profile.as_ref().map(|p| p.slip_velocity_hat() * vscale),
-        surface_velocity_m_per_s: profile.as_ref().map(|p| p.surface_velocity_hat() * vscale),
-        mass_flow_rate_kg_per_m_s: profile.as_ref().map(|p| p.mass_flow_rate(g.density)),
-        base_solid_fraction: profile.as_ref().map(|p| p.points[0].solid_fraction),
-        surface_solid_fraction: profile.as_ref().map(|p| p.points[p.points.len() - 1].solid_fraction),
-        max_temperature_hat: max_t.map(|m| m.0),
-        max_temperature_height_hat: max_t.map(|m| m.1),
-        residual_scaled_when_max_below_1e_2: report.scaled_residual_when_max_below(1e-2),
-        residual_scaled_when_max_below_1e_3: report.scaled_residual_when_max_below(1e-3),
-        continuation_steps: report.continuation_steps,
-        continuation_parameter: report.continuation_parameter,
-        automatic_guess: report.automatic_guess,
-        restricted_nodes: report.restricted_nodes.clone(),
-        message: report.message.clone(),
-        config: args.config.display().to_string(),
-    };
+        args.config.display().to_string(),
+    );
+    let g = &problem.geometry;
     let out = &args.out;
     write_json(&out.join("summary.json"), &summary)?;
     let Some(profile) = profile else {

@@ -56,6 +56,7 @@ pub mod profile;
 mod residual;
 pub mod solve;
 pub mod solver;
+pub mod summary;
 
 pub use cases::{THESIS_CASES, thesis_case};
 pub use config::InclineConfig;
@@ -65,6 +66,7 @@ pub use problem::{Boundary, FlowModel, Geometry, InclineProblem};
 pub use profile::{Profile, ProfilePoint};
 pub use solve::{ContinuationParameter, SolveReport, SolveResult, solve};
 pub use solver::{Outcome, SolverOptions};
+pub use summary::InclineSummary;
 
 #[cfg(test)]
 pub(crate) mod test_cases {

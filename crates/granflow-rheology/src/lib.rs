@@ -26,6 +26,7 @@ pub mod kinetic;
 pub mod models;
 pub mod patch;
 pub mod presets;
+pub mod record;
 pub mod relevance;
 pub mod state;
 
@@ -46,6 +47,7 @@ pub use models::savage1998::Savage1998;
 pub use models::stress_coefficient::{Beta1Params, StressCoefficient};
 pub use patch::ParameterPatch;
 pub use presets::ParameterSet;
+pub use record::StateRecord;
 pub use state::{
     ModelState, Regime, StateFlag, StressCoefficients, inertial_number, inverse_savage_number, savage_number,
 };
