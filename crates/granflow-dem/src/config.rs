@@ -7,13 +7,14 @@ use std::path::PathBuf;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::contact::ContactModel;
+use crate::contact::hertz::check_calibrated_restitution;
+use crate::contact::{ContactModel, HertzDamping};
 use crate::domain::Domain;
-use crate::error::DemError;
+use crate::error::{DemError, check_range};
 use crate::group::Motion;
 use crate::insertion::{SizeClass, random_packing};
 use crate::io::lammps_data::DataFile;
-use crate::material::Material;
+use crate::material::{MAX_FRICTION, Material};
 use crate::particles::ParticleSpec;
 use crate::problems;
 use crate::sim::{SimConfig, Simulation};
@@ -185,6 +186,52 @@ impl Default for OutputSection {
 pub const MAX_RUN_STEPS: u64 = 10_000_000_000;
 
 impl RunConfig {
+    /// The checks that need no particle: the domain, the contact law's own ranges, the
+    /// calibrated damping's restitution floor, the walls' friction and position.
+    fn validate_static(&self) -> Result<(), DemError> {
+        let cfg = self;
+        cfg.domain.validate()?;
+        match &cfg.contact {
+            ContactModel::Hooke(p) => p.validate()?,
+            ContactModel::HertzMindlin { damping: HertzDamping::Calibrated, .. } => {
+                for (k, m) in cfg.materials.iter().enumerate() {
+                    check_calibrated_restitution(&format!("materials[{k}].restitution"), m.restitution)?;
+                }
+            }
+            ContactModel::HertzMindlin { .. } => {}
+        }
+        for (i, w) in cfg.walls.iter().enumerate() {
+            check_range(&format!("walls[{i}].friction"), w.friction, 0.0, MAX_FRICTION, false, false)?;
+            let n = w.normal;
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            if !(len.is_finite() && len > 0.0) {
+                return Err(DemError::InvalidSetup(format!(
+                    "walls[{i}].normal = {n:?} must be a non-zero finite vector"
+                )));
+            }
+            let u = n.map(|x| x / len);
+            let (a, b) = cfg.domain.extent_along(u);
+            let margin = b - a;
+            let off = u[0] * w.point[0] + u[1] * w.point[1] + u[2] * w.point[2];
+            if !(off.is_finite() && off >= a - margin && off <= b + margin) {
+                return Err(DemError::OutOfRange {
+                    field: format!("walls[{i}].point"),
+                    value: off,
+                    expected: format!(
+                        "the point's position along the wall's normal must lie within the domain's \
+                         extent along it, widened by that extent on each side: [{}, {}] m",
+                        a - margin,
+                        b + margin
+                    ),
+                });
+            }
+        }
+        for (i, c) in cfg.cylinders.iter().enumerate() {
+            check_range(&format!("cylinders[{i}].friction"), c.friction, 0.0, MAX_FRICTION, false, false)?;
+        }
+        Ok(())
+    }
+
     /// Builds the simulation this config describes. `data` is the parsed data file of
     /// `particles.source = "data"` (the caller reads `particles.path`; the engine does no file I/O
     /// here), ignored for random insertion.
@@ -199,6 +246,8 @@ impl RunConfig {
         for (k, m) in cfg.materials.iter().enumerate() {
             m.validate(&format!("materials[{k}]"))?;
         }
+        // Everything that needs no particle is checked before any is inserted or read.
+        cfg.validate_static()?;
         // Particles first (the skin default needs the largest diameter).
         let mut specs: Vec<ParticleSpec> = Vec::new();
         let mut fixed: Vec<bool> = Vec::new();
@@ -303,6 +352,23 @@ impl RunConfig {
             return Err(DemError::InvalidSetup(
                 "particles: the config gives no particles (every class has count 0?)".into(),
             ));
+        }
+        if let ContactModel::Hooke(p) = &cfg.contact {
+            // The lightest sphere (its species' density, or the file's), checked before the
+            // engine is built.
+            let m_min = specs
+                .iter()
+                .map(|s| {
+                    let rho = s.density.unwrap_or_else(|| {
+                        cfg.materials.get(s.species as usize).map_or(f64::NAN, |m| m.density)
+                    });
+                    rho * 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3)
+                })
+                .filter(|m| m.is_finite() && *m > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            if m_min.is_finite() {
+                p.validate_damping(m_min)?;
+            }
         }
         let dmax = specs.iter().map(|s| 2.0 * s.radius).fold(0.0, f64::max);
         let skin = cfg.skin.unwrap_or(0.1 * dmax);

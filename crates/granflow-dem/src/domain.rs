@@ -2,8 +2,14 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::DemError;
+use crate::error::{DemError, check_range};
 use crate::vec3::Vec3;
+
+/// Largest |coordinate| of a domain corner, m: 10⁶ m (1000 km) is far beyond any granular
+/// set-up (in SI or in LJ units, where boxes are tens of diameters), and keeps the box lengths
+/// and every position difference many orders of magnitude inside the f64 range (a mistyped
+/// 1e308 would otherwise spread the spheres through a box of 10³⁰⁸ m).
+pub const MAX_COORDINATE: f64 = 1e6;
 
 /// An axis-aligned box, periodic along any of x, y, z. Along a non-periodic axis the bounds
 /// only describe the region (insertion, output); particles may leave it (walls confine them).
@@ -19,9 +25,14 @@ pub struct Domain {
 }
 
 impl Domain {
-    /// Checks hi > lo on every axis.
+    /// Checks that every corner coordinate is finite with |x| ≤ [`MAX_COORDINATE`], and hi > lo
+    /// on every axis.
     pub fn validate(&self) -> Result<(), DemError> {
         for k in 0..3 {
+            for (name, x) in [("lo", self.lo[k]), ("hi", self.hi[k])] {
+                check_range(&format!("domain.{name}[{k}]"), x, -MAX_COORDINATE, MAX_COORDINATE, false, false)
+                    .map_err(|e| with_unit(e, "m (|x| ≤ 10⁶ m)"))?;
+            }
             if self.hi[k].partial_cmp(&self.lo[k]) != Some(std::cmp::Ordering::Greater)
                 || !self.lo[k].is_finite()
                 || !self.hi[k].is_finite()
@@ -33,6 +44,19 @@ impl Domain {
             }
         }
         Ok(())
+    }
+
+    /// Smallest and largest value of n·x over the box's corners (the box's extent along the
+    /// direction `n`), m.
+    pub fn extent_along(&self, n: Vec3) -> (f64, f64) {
+        let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+        for c in 0..8 {
+            let x = [0, 1, 2].map(|k| if c & (1 << k) == 0 { self.lo[k] } else { self.hi[k] });
+            let p = n[0] * x[0] + n[1] * x[1] + n[2] * x[2];
+            a = a.min(p);
+            b = b.max(p);
+        }
+        (a, b)
     }
 
     /// Box lengths, m.
@@ -67,5 +91,15 @@ impl Domain {
             }
         }
         x
+    }
+}
+
+/// Appends a unit note to the expected range of an [`DemError::OutOfRange`].
+fn with_unit(e: DemError, unit: &str) -> DemError {
+    match e {
+        DemError::OutOfRange { field, value, expected } => {
+            DemError::OutOfRange { field, value, expected: format!("{expected} {unit}") }
+        }
+        e => e,
     }
 }

@@ -4,7 +4,7 @@
 #[derive(Debug, thiserror::Error)]
 pub enum DemError {
     /// A parameter is outside its valid range.
-    #[error("{field} = {value} is out of range: {expected}")]
+    #[error("{field} = {} is out of range: {expected}", compact(*value))]
     OutOfRange {
         /// Dotted name of the parameter (e.g. `material.poisson_ratio`).
         field: String,
@@ -66,10 +66,23 @@ pub fn check_range(
             field: field.to_string(),
             value,
             expected: format!(
-                "{}{lo}, {hi}{}",
+                "{}{}, {}{}",
                 if open_lo { "(" } else { "[" },
+                compact(lo),
+                compact(hi),
                 if open_hi { ")" } else { "]" }
             ),
         })
+    }
+}
+
+/// A value as written in error messages: plain decimal for ordinary magnitudes, scientific
+/// notation (`1e308`, `1e-300`) where plain decimal would print hundreds of digits.
+pub fn compact(value: f64) -> String {
+    let a = value.abs();
+    if value.is_finite() && a != 0.0 && !(1e-6..1e16).contains(&a) {
+        format!("{value:e}")
+    } else {
+        format!("{value}")
     }
 }

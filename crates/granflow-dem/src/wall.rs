@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::contact::WallMaterial;
 use crate::error::{DemError, check_range};
+use crate::material::MAX_FRICTION;
 use crate::vec3::{Vec3, add, axpy, cross, dot, norm2, scale, sub};
 
 /// An infinite plane wall.
@@ -136,7 +137,7 @@ impl Wall {
                 w.normal = unit(w.normal).ok_or_else(|| {
                     DemError::InvalidSetup("wall.normal must be a non-zero finite vector".into())
                 })?;
-                check_range("wall.friction", w.friction, 0.0, f64::INFINITY, false, true)?;
+                check_range("wall.friction", w.friction, 0.0, MAX_FRICTION, false, false)?;
                 Ok(Wall::Plane(w))
             }
             Wall::Cylinder(mut c) => {
@@ -144,7 +145,7 @@ impl Wall {
                     DemError::InvalidSetup("cylinder.axis must be a non-zero finite vector".into())
                 })?;
                 check_range("cylinder.radius", c.radius, 0.0, f64::INFINITY, true, true)?;
-                check_range("cylinder.friction", c.friction, 0.0, f64::INFINITY, false, true)?;
+                check_range("cylinder.friction", c.friction, 0.0, MAX_FRICTION, false, false)?;
                 check_range(
                     "cylinder.angular_velocity",
                     c.angular_velocity,

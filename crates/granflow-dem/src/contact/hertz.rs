@@ -38,6 +38,29 @@ pub enum HertzDamping {
     None,
 }
 
+/// Smallest restitution the calibrated damping accepts. Below it the collision is nearly
+/// critically overdamped: the calibration's dimensionless collision (see [`calibration`]) lasts
+/// ever longer (ε = 10⁻³ already takes seconds to invert, 10⁻⁶ and below never finishes), and
+/// no granular material rebounds this little (dry grains: ε ≳ 0.1). Use `damping = "pfc"`,
+/// which has a closed form, for smaller values.
+pub const MIN_CALIBRATED_RESTITUTION: f64 = 0.01;
+/// Refuses a restitution below [`MIN_CALIBRATED_RESTITUTION`] for the calibrated damping
+/// (naming `field`).
+pub fn check_calibrated_restitution(field: &str, restitution: f64) -> Result<(), DemError> {
+    if restitution.is_finite() && restitution < MIN_CALIBRATED_RESTITUTION {
+        return Err(DemError::OutOfRange {
+            field: field.to_string(),
+            value: restitution,
+            expected: format!(
+                "[{MIN_CALIBRATED_RESTITUTION}, 1] with damping = \"calibrated\" (a nearly fully \
+                 overdamped collision takes too long to calibrate and is no granular contact; \
+                 use damping = \"pfc\" for smaller values)"
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Mixed coefficients of one Hertz-Mindlin species pair.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HertzCoeffs {
@@ -79,6 +102,7 @@ impl HertzCoeffs {
                 (2.0 * beta * (2.0 * e_star).sqrt(), 2.0 * beta * (8.0 * g_star).sqrt())
             }
             HertzDamping::Calibrated => {
+                check_calibrated_restitution("material.restitution", restitution)?;
                 let alpha = calibration::tsuji_alpha(restitution);
                 // Secant normal stiffness Kⁿ = (4/3)E*s; shear tangent stiffness 8G*s.
                 (alpha * (4.0 / 3.0 * e_star).sqrt(), alpha * (8.0 * g_star).sqrt())

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{DemError, check_range};
 use crate::lanes::{Lanes, VL, pack, unpack};
-use crate::material::{Material, Mixing, effective_moduli};
+use crate::material::{MAX_FRICTION, Material, Mixing, effective_moduli};
 use crate::vec3::Vec3;
 
 pub use hertz::{HertzCoeffs, HertzDamping};
@@ -265,18 +265,62 @@ fn yes() -> bool {
     true
 }
 
+/// Largest γn and γt accepted, as a multiple of the critical damping 2√(kn/m*) of a contact
+/// between two of the lightest spheres (m* = m_min/2). At 10× critical the collision is already
+/// fully overdamped (the spheres stick); larger values only make the explicit update of the
+/// damping force unstable (γ Δt ≫ 1) and the energies non-finite.
+pub const MAX_DAMPING_OVER_CRITICAL: f64 = 10.0;
+
 impl HookeParams {
-    /// Checks the ranges.
+    /// Checks the ranges that need no particle: kn finite and positive; kt in [0, kn] (Mindlin's
+    /// elastic ratio kt/kn = 2(1−ν)/(2−ν) is at most 1 for ν ≥ 0); γn, γt finite and ≥ 0;
+    /// μ in [0, 100] like the materials' friction.
     pub fn validate(&self) -> Result<(), DemError> {
         check_range("contact.kn", self.kn, 0.0, f64::INFINITY, true, true)?;
         if let Some(kt) = self.kt {
-            check_range("contact.kt", kt, 0.0, f64::INFINITY, false, true)?;
+            check_range("contact.kt", kt, 0.0, self.kn, false, false)
+                .map_err(|e| note(e, "N/m: at most contact.kn (Mindlin: kt/kn = 2(1−ν)/(2−ν) ≤ 1)"))?;
         }
         check_range("contact.gamma_n", self.gamma_n, 0.0, f64::INFINITY, false, true)?;
         if let Some(g) = self.gamma_t {
             check_range("contact.gamma_t", g, 0.0, f64::INFINITY, false, true)?;
         }
-        check_range("contact.friction", self.friction, 0.0, f64::INFINITY, false, true)
+        check_range("contact.friction", self.friction, 0.0, MAX_FRICTION, false, false)
+            .map_err(|e| note(e, "(like materials[k].friction)"))
+    }
+
+    /// Checks γn and γt against [`MAX_DAMPING_OVER_CRITICAL`] × the critical damping
+    /// 2√(kn/m*) of two spheres of the lightest mass `lightest_mass` (kg), m* = m/2.
+    pub fn validate_damping(&self, lightest_mass: f64) -> Result<(), DemError> {
+        let critical = 2.0 * (self.kn / (0.5 * lightest_mass)).sqrt();
+        let cap = MAX_DAMPING_OVER_CRITICAL * critical;
+        // γt as given (checked even when `tangential_damping = false` leaves it unused), or its
+        // default γn/2.
+        let gamma_t = self.gamma_t.unwrap_or(0.5 * self.gamma_n);
+        for (field, g) in [("contact.gamma_n", self.gamma_n), ("contact.gamma_t", gamma_t)] {
+            if g.is_nan() || g > cap {
+                return Err(DemError::OutOfRange {
+                    field: field.into(),
+                    value: g,
+                    expected: format!(
+                        "[0, {cap:.6e}] 1/s: at most {MAX_DAMPING_OVER_CRITICAL} × the critical damping \
+                         2√(kn/m*) = {critical:.6e} 1/s of two of the lightest spheres (m* = {:.6e} kg)",
+                        0.5 * lightest_mass
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Appends a note to the expected range of a [`DemError::OutOfRange`].
+fn note(e: DemError, text: &str) -> DemError {
+    match e {
+        DemError::OutOfRange { field, value, expected } => {
+            DemError::OutOfRange { field, value, expected: format!("{expected} {text}") }
+        }
+        e => e,
     }
 }
 
