@@ -45,7 +45,7 @@ use granflow_dem::error::{DemError, check_range};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoParams {
-    /// Relaxation factor f_R of Eq. 3.4, dimensionless, in (0, 2); default 1.0 (App. A.1).
+    /// Relaxation factor f_R of Eq. 3.4, dimensionless, in [10⁻³, 2); default 1.0 (App. A.1).
     #[serde(default = "one")]
     pub relaxation_factor: f64,
 }
@@ -63,7 +63,9 @@ impl Default for ServoParams {
 impl ServoParams {
     /// Checks the ranges; `name` prefixes the field names in errors.
     pub fn validate(&self, name: &str) -> Result<(), DemError> {
-        check_range(&format!("{name}.relaxation_factor"), self.relaxation_factor, 0.0, 2.0, true, true)
+        // Below 10⁻³ the servo corrects less than a thousandth of its error per step (no control);
+        // at 2 and above the relaxation over-corrects and diverges.
+        check_range(&format!("{name}.relaxation_factor"), self.relaxation_factor, 1e-3, 2.0, false, true)
     }
 }
 

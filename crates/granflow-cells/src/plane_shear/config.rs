@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::servo::ServoParams;
 use crate::steady::DriftTest;
 use granflow_dem::contact::HertzDamping;
+use granflow_dem::contact::hertz::check_calibrated_restitution;
 use granflow_dem::error::{DemError, check_range};
 use granflow_dem::insertion::SizeClass;
 use granflow_dem::material::{Material, Mixing};
@@ -18,6 +19,43 @@ pub const MIN_WINDOW_RECORDS: usize = 4;
 
 /// Most steps of shearing one run may take (`shear.max_shear_time` / Δt).
 pub const MAX_SHEAR_STEPS: u64 = 10_000_000_000;
+
+/// Largest `cell.height`, in units of d: 10⁴ d is a thousand times the thesis's 10 d cell and
+/// beyond any plane-shear cell in the literature (a 1e308 height overflowed the allocations of
+/// the neighbour search).
+pub const MAX_HEIGHT: f64 = 1e4;
+/// Largest `cell.cells_x` and `cell.cells_y` (boundary spheres per row): 1000 d.
+pub const MAX_CELLS_PER_SIDE: usize = 1000;
+/// Largest `cell.cells_x × cell.cells_y`: 10⁵ boundary spheres per layer (2·10⁵ in both),
+/// checked before a single one is allocated (the thesis's cell has 81).
+pub const MAX_CELLS_XY: usize = 100_000;
+/// Largest `control.void_ratio`: e = 10 is a solid fraction of 0.09, far more dilute than any
+/// sheared granular cell (the thesis's cells run at e ≈ 0.6–1.0); a huge e moved the top layer
+/// out to an unbounded height.
+pub const MAX_VOID_RATIO: f64 = 10.0;
+/// Smallest `control.sigma_z`, Pa: one millipascal is below the weight per area of a single
+/// layer of 1 µm grains of the lightest accepted material; smaller values are no stress control.
+pub const MIN_SIGMA_Z: f64 = 1e-3;
+/// Largest `control.sigma_z` as a fraction of `material.youngs_modulus`: at σz = E/10 the Hertz
+/// overlaps are δ/d ≈ (σz/E)^(2/3) ≈ 0.2, beyond the range of the contact law.
+pub const MAX_SIGMA_Z_OVER_E: f64 = 0.1;
+/// Largest |`shear.bottom_velocity`| × Δt, in units of d: a tenth of a diameter per step, the
+/// most a contact can be resolved with (checked once the time step is known).
+pub const MAX_BOTTOM_STEP_OVER_D: f64 = 0.1;
+/// Smallest |`shear.bottom_velocity`| × `shear.max_shear_time`, in units of d: the bottom must
+/// travel at least 1 % of a diameter while shearing (less is a strain of below 10⁻³ of the
+/// cell: no shear flow to measure).
+pub const MIN_BOTTOM_TRAVEL_OVER_D: f64 = 0.01;
+/// Smallest `control.servo.relaxation_factor`: below 10⁻³ the servo corrects less than a
+/// thousandth of its error per step and the stress control is effectively off.
+pub const MIN_RELAXATION_FACTOR: f64 = 1e-3;
+/// Largest `measure.drift.z`: z = 10 combined standard errors accepts any drift a finite run
+/// can show (z = 2 is a 95 % test).
+pub const MAX_DRIFT_Z: f64 = 10.0;
+/// Range of `measure.drift.relative_tolerance`: below 10⁻⁹ the floor is smaller than the
+/// round-off of the averaged observables (a deterministic series then never passes); above 1 a
+/// difference larger than the mean itself would count as steady.
+pub const DRIFT_RELATIVE_TOLERANCE_RANGE: (f64, f64) = (1e-9, 1.0);
 
 /// App. A.1's nominal particle diameter `d_` = 0.04 m, to which its radius classes belong.
 pub const APP_A1_NOMINAL_DIAMETER: f64 = 0.04;
@@ -316,14 +354,44 @@ impl PlaneShearConfig {
                 c.cells_x, c.cells_y
             )));
         }
-        check_range("cell.height", c.height, 2.0 + DMAX_OVER_D, f64::INFINITY, true, true)?;
+        for (field, n) in [("cell.cells_x", c.cells_x), ("cell.cells_y", c.cells_y)] {
+            if n > MAX_CELLS_PER_SIDE {
+                return Err(DemError::OutOfRange {
+                    field: field.into(),
+                    value: n as f64,
+                    expected: format!("[3, {MAX_CELLS_PER_SIDE}] boundary spheres per row"),
+                });
+            }
+        }
+        if c.cells_x * c.cells_y > MAX_CELLS_XY {
+            return Err(DemError::InvalidSetup(format!(
+                "cell.cells_x × cell.cells_y = {} × {} = {} boundary spheres per layer is more than the \
+                 {MAX_CELLS_XY} a cell may have",
+                c.cells_x,
+                c.cells_y,
+                c.cells_x * c.cells_y
+            )));
+        }
+        check_range("cell.height", c.height, 2.0 + DMAX_OVER_D, MAX_HEIGHT, true, false)
+            .map_err(|e| note(e, "(units of d; at most 10⁴ d)"))?;
         if c.particles == 0 {
             return Err(DemError::InvalidSetup("cell.particles = 0: at least one flowing sphere".into()));
         }
         self.material.validate("material")?;
-        check_range("control.sigma_z", self.control.sigma_z, 0.0, f64::INFINITY, true, true)?;
+        if self.contact.damping == HertzDamping::Calibrated {
+            check_calibrated_restitution("material.restitution", self.material.restitution)?;
+        }
+        check_range(
+            "control.sigma_z",
+            self.control.sigma_z,
+            MIN_SIGMA_Z,
+            MAX_SIGMA_Z_OVER_E * self.material.youngs_modulus,
+            false,
+            false,
+        )
+        .map_err(|e| note(e, "Pa (at least 1 mPa, at most material.youngs_modulus / 10)"))?;
         if let Some(e) = self.control.void_ratio {
-            check_range("control.void_ratio", e, 0.0, f64::INFINITY, true, true)?;
+            check_range("control.void_ratio", e, 0.0, MAX_VOID_RATIO, true, false)?;
             if self.control.mode != ControlMode::Volume {
                 return Err(DemError::InvalidSetup(
                     "control.void_ratio is only used with control.mode = \"volume\"".into(),
@@ -345,9 +413,23 @@ impl PlaneShearConfig {
             ));
         }
         check_range("shear.min_shear_time", s.min_shear_time, 0.0, f64::INFINITY, true, true)?;
-        check_range("shear.min_average_time", s.min_average_time, 0.0, f64::INFINITY, true, true)?;
         if let Some(m) = s.max_shear_time {
             check_range("shear.max_shear_time", m, s.min_shear_time, f64::INFINITY, false, true)?;
+        }
+        // The averaging window must fit into the longest run.
+        let max_time = s.max_shear_time.unwrap_or(4.0 * s.min_shear_time);
+        check_range("shear.min_average_time", s.min_average_time, 0.0, max_time, true, false)
+            .map_err(|e| note(e, "s (at most shear.max_shear_time, default 4 × shear.min_shear_time)"))?;
+        let travel = s.bottom_velocity.abs() * max_time / self.cell.diameter;
+        if travel < MIN_BOTTOM_TRAVEL_OVER_D {
+            return Err(DemError::OutOfRange {
+                field: "shear.bottom_velocity".into(),
+                value: s.bottom_velocity,
+                expected: format!(
+                    "|v| × shear.max_shear_time ≥ {MIN_BOTTOM_TRAVEL_OVER_D} d: the bottom travels only \
+                     {travel:.3e} d while shearing, no shear flow"
+                ),
+            });
         }
         let p = &self.procedure;
         check_range("procedure.safety_factor", p.safety_factor, 0.0, 1.0, true, false)?;
@@ -376,15 +458,9 @@ impl PlaneShearConfig {
         // packing consolidates; a summary of an emptied region is refused at the end).
         let max_margin = 0.5 * ((self.cell.height - 2.0) / DMAX_OVER_D - 1.0);
         check_range("measure.region_margin", m.region_margin, 0.0, max_margin.max(0.0), false, false)?;
-        check_range("measure.drift.z", m.drift.z, 0.0, f64::INFINITY, true, true)?;
-        check_range(
-            "measure.drift.relative_tolerance",
-            m.drift.relative_tolerance,
-            0.0,
-            f64::INFINITY,
-            false,
-            true,
-        )?;
+        check_range("measure.drift.z", m.drift.z, 0.0, MAX_DRIFT_Z, true, false)?;
+        let (rlo, rhi) = DRIFT_RELATIVE_TOLERANCE_RANGE;
+        check_range("measure.drift.relative_tolerance", m.drift.relative_tolerance, rlo, rhi, false, false)?;
         Ok(())
     }
 
@@ -418,3 +494,13 @@ impl PlaneShearConfig {
 /// Largest flowing diameter over d: 4 × 0.01104 m / 0.04 m (App. A.1's largest radius,
 /// doubled by `ini rad mult 2`).
 pub const DMAX_OVER_D: f64 = 0.04416 / 0.04;
+
+/// Appends a note to the expected range of a [`DemError::OutOfRange`].
+pub(crate) fn note(e: DemError, text: &str) -> DemError {
+    match e {
+        DemError::OutOfRange { field, value, expected } => {
+            DemError::OutOfRange { field, value, expected: format!("{expected} {text}") }
+        }
+        e => e,
+    }
+}

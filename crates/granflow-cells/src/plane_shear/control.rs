@@ -170,7 +170,7 @@ impl PlaneShearCell {
         }
         self.state.phase_steps += 1;
         if self.state.phase_steps.is_multiple_of(self.state.config.measure.sample_every) {
-            self.take_sample(bottom_v);
+            self.take_sample(bottom_v)?;
         }
         match self.state.phase {
             Phase::Consolidation

@@ -25,7 +25,10 @@ impl PlaneShearCell {
         (self.top_z() - r - m.region_margin * g.dmax) - (g.d + m.region_margin * g.dmax)
     }
 
-    pub(crate) fn take_sample(&mut self, bottom_v: f64) {
+    /// Takes one sample. Errors (instead of recording NaN or infinite observables) when the
+    /// measurement region or the measurement sphere holds no flowing sphere: the packing has
+    /// become thinner than the two region margins.
+    pub(crate) fn take_sample(&mut self, bottom_v: f64) -> Result<(), DemError> {
         let g = self.state.geometry;
         let m = &self.state.config.measure;
         let zl = self.top_z();
@@ -34,6 +37,22 @@ impl PlaneShearCell {
         let slab =
             Slab { lo: g.d + m.region_margin * g.dmax, hi: zl - r - m.region_margin * g.dmax, area: g.area };
         let ms = measure_slab(&self.sim, &slab);
+        let dom = self.sim.config().domain.lengths();
+        let sphere_r = (0.5 * h - g.d).min(0.5 * dom[0].min(dom[1]));
+        if !(slab.hi > slab.lo && ms.spheres > 0 && sphere_r > 0.0) {
+            return Err(DemError::InvalidSetup(format!(
+                "the measurement region is empty at t = {:.6e} s ({} phase): the top layer is at z = {zl:.6e} m, \
+                 the region z ∈ [{:.6e}, {:.6e}] m holds {} flowing spheres; the packing is thinner than \
+                 measure.region_margin = {} d_max at each boundary (raise cell.particles or lower \
+                 measure.region_margin)",
+                self.sim.time(),
+                self.state.phase.name(),
+                slab.lo,
+                slab.hi,
+                ms.spheres,
+                m.region_margin
+            )));
+        }
         let st = ms.stress();
         let ft = self.sim.group_load(self.state.top).force;
         let fb = self.sim.group_load(self.state.bottom).force;
@@ -48,8 +67,6 @@ impl PlaneShearCell {
                 mom += p.mass[k] * u[0];
             }
         }
-        let dom = self.sim.config().domain.lengths();
-        let sphere_r = (0.5 * h - g.d).min(0.5 * dom[0].min(dom[1]));
         let vs_sphere = sphere_solid_fraction(&self.sim, [0.5 * dom[0], 0.5 * dom[1], 0.5 * h], sphere_r);
         let obs = Observables {
             top_height: h,
@@ -104,5 +121,6 @@ impl PlaneShearCell {
                 self.check_finished();
             }
         }
+        Ok(())
     }
 }

@@ -102,6 +102,25 @@ impl PlaneShearCell {
                 config.shear.min_average_time
             )));
         }
+        // The bottom layer may move at most a tenth of a diameter per step (a contact is not
+        // resolved otherwise; a 1e308 m/s wall never acted at all). The spheres are still at
+        // full size here, so the critical step is that of the grown packing; with a time step
+        // above it (`allow_large_time_step`, the contacts knowingly unresolved) the bound uses
+        // the critical step instead, so that it stays a bound on the velocity.
+        let v = config.shear.bottom_velocity;
+        let dt_ref = dt.min(sim.critical_time_step());
+        if v.abs() * dt_ref > MAX_BOTTOM_STEP_OVER_D * d {
+            return Err(DemError::OutOfRange {
+                field: "shear.bottom_velocity".into(),
+                value: v,
+                expected: format!(
+                    "|v| ≤ {MAX_BOTTOM_STEP_OVER_D} d/Δt = {:.6e} m/s (at most a tenth of a diameter per \
+                     step of {dt_ref:.3e} s, the time step or the critical one if smaller: the most a \
+                     contact can be resolved with)",
+                    MAX_BOTTOM_STEP_OVER_D * d / dt_ref
+                ),
+            });
+        }
         let max_time = config.shear.max_shear_time.unwrap_or(4.0 * config.shear.min_shear_time);
         let max_steps = max_time / dt;
         if max_steps.is_nan() || max_steps > MAX_SHEAR_STEPS as f64 {
