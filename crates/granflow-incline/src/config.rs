@@ -55,11 +55,11 @@ pub struct GeometryConfig {
     pub depth_ratio: f64,
     /// N ≥ 5.
     pub nodes: usize,
-    /// d in m.
+    /// d in m, [1e-7, 1].
     pub diameter: f64,
-    /// ρ in kg/m³.
+    /// ρ in kg/m³, [1, 1e5].
     pub density: f64,
-    /// g in m/s² (default 9.81).
+    /// g in m/s² (default 9.81), [1e-3, 1e3].
     #[serde(default = "default_gravity")]
     pub gravity: f64,
 }

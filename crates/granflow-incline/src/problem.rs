@@ -122,6 +122,13 @@ impl FlowModel {
 /// tolerance in double precision; see [`InclineProblem::validate`]).
 pub const MAX_NODES: usize = 1000;
 
+/// Range of `geometry.diameter`, m (closed): fine powders (0.1 µm) to boulders (1 m).
+pub const GEOMETRY_DIAMETER_RANGE: (f64, f64) = (1e-7, 1.0);
+/// Range of `geometry.density`, kg/m³ (closed): aerogel (1) to 4× osmium (10⁵).
+pub const GEOMETRY_DENSITY_RANGE: (f64, f64) = (1.0, 1e5);
+/// Range of `geometry.gravity`, m/s² (closed): small asteroids (10⁻³) to centrifuges (10³ ≈ 100 g).
+pub const GEOMETRY_GRAVITY_RANGE: (f64, f64) = (1e-3, 1e3);
+
 /// Geometry of the layer and the material constants that make the problem dimensional.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Geometry {
@@ -134,11 +141,11 @@ pub struct Geometry {
     /// N: number of nodes, in [5, [`MAX_NODES`]] (the one-sided stencils of Eq. 6.24–6.25 use
     /// three nodes).
     pub nodes: usize,
-    /// d: particle diameter, m, > 0.
+    /// d: particle diameter, m, in [1e-7, 1].
     pub diameter: f64,
-    /// ρ: particle density, kg/m³, > 0.
+    /// ρ: particle density, kg/m³, in [1, 1e5].
     pub density: f64,
-    /// g: acceleration of gravity, m/s², > 0.
+    /// g: acceleration of gravity, m/s², in [1e-3, 1e3].
     pub gravity: f64,
 }
 
@@ -183,9 +190,21 @@ impl InclineProblem {
         // round-off floor of the energy rows (max|E| ≈ 2e-9, which grows as N²) after 45–60 s of
         // continuation. Beyond 1000 nodes a solve cannot be meant.
         check_range("geometry.nodes", g.nodes as f64, (5.0, MAX_NODES as f64), (true, true), "")?;
-        check_range("geometry.diameter", g.diameter, (0.0, f64::INFINITY), (false, false), "m")?;
-        check_range("geometry.density", g.density, (0.0, f64::INFINITY), (false, false), "kg/m³")?;
-        check_range("geometry.gravity", g.gravity, (0.0, f64::INFINITY), (false, false), "m/s²")?;
+        // Physical bounds, so that no NaN or overflow reaches the solver (the dimensional
+        // scales ρ g d, √(g d) multiply and divide by these): grains from 0.1 µm (fine powders)
+        // to 1 m (boulders); densities from 1 kg/m³ (aerogel) to 10⁵ kg/m³ (4× osmium);
+        // gravity from 10⁻³ m/s² (small asteroids) to 10³ m/s² (centrifuges, 100 g).
+        // (A non-positive value is reported against (0, ∞) first: it is a sign error, not a
+        // scale one.)
+        let (d, rho, gr) = (GEOMETRY_DIAMETER_RANGE, GEOMETRY_DENSITY_RANGE, GEOMETRY_GRAVITY_RANGE);
+        for (name, value, range, unit) in [
+            ("geometry.diameter", g.diameter, d, "m"),
+            ("geometry.density", g.density, rho, "kg/m³"),
+            ("geometry.gravity", g.gravity, gr, "m/s²"),
+        ] {
+            check_range(name, value, (0.0, f64::INFINITY), (false, false), unit)?;
+            check_range(name, value, range, (true, true), unit)?;
+        }
         let b = &self.boundary;
         check_range("boundary.specularity", b.specularity, (0.0, 1.0), (true, true), "")?;
         check_range("boundary.wall_restitution", b.wall_restitution, (0.0, 1.0), (false, true), "")?;

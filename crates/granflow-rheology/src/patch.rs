@@ -97,6 +97,12 @@ pub struct CiblPatch {
 }
 
 /// The overriding value, else the base value, else an error naming the key.
+/// Largest `beta1.m5` a patch may set. m5 is the void-ratio scale of the frictional term
+/// m4 exp((e* − e)/m5) of Eq. 6.15 (0.027–0.035 in the thesis's sets); at m5 = 10, above any
+/// granular void ratio, that term is already constant to within e/m5 over every packing, and
+/// a larger m5 is a typing error.
+pub const MAX_BETA1_M5: f64 = 10.0;
+
 fn pick(key: &str, patch: Option<f64>, base: Option<f64>, preset: &str) -> Result<f64> {
     patch.or(base).ok_or_else(|| RheologyError::InvalidPatch {
         key: key.into(),
@@ -161,6 +167,15 @@ impl ParameterPatch {
                 m4: pick("beta1.m4", b.m4, base.map(|x| x.m4), preset)?,
                 m5: pick("beta1.m5", b.m5, base.map(|x| x.m5), preset)?,
             });
+            if let Some(m5) = b.m5
+                && m5 > MAX_BETA1_M5
+            {
+                return Err(RheologyError::InvalidParameter {
+                    name: "beta1.m5",
+                    value: m5,
+                    range: format!("(0, {MAX_BETA1_M5}]"),
+                });
+            }
         }
         if let Some(m) = &self.mu_i {
             // μ(I) falls back on Jop et al. (2006) when a set has no μ(I) table.
