@@ -209,6 +209,18 @@ impl RunConfig {
                     "walls[{i}].normal = {n:?} must be a non-zero finite vector"
                 )));
             }
+            // Every component bounded like a domain corner: a point at 1e308 in the wall's
+            // plane means nothing and ruins the distances n·(x − p) in double precision.
+            for (k, &x) in w.point.iter().enumerate() {
+                check_range(
+                    &format!("walls[{i}].point[{k}]"),
+                    x,
+                    -crate::domain::MAX_COORDINATE,
+                    crate::domain::MAX_COORDINATE,
+                    false,
+                    false,
+                )?;
+            }
             let u = n.map(|x| x / len);
             let (a, b) = cfg.domain.extent_along(u);
             let margin = b - a;

@@ -89,9 +89,14 @@ fn domain_coordinates_beyond_a_million_metres_are_refused() {
 /// Sweep finding 7: a floor at z = -1e308 was accepted.
 #[test]
 fn a_wall_far_outside_the_domain_is_refused() {
-    let e = refused(&config(HOOKE, &FLOOR.replace("point = [0.0, 0.0, 0.0]", "point = [0.0, 0.0, -1e308]")));
+    let e = refused(&config(HOOKE, &FLOOR.replace("point = [0.0, 0.0, 0.0]", "point = [0.0, 0.0, -5.0]")));
     assert!(e.contains("walls[0].point") && e.contains("[-0.1, 0.2] m"), "{e}");
-    // In-plane components do not matter; one box length outside is still accepted.
+    // Every component is bounded like a domain corner, in the plane too.
+    for point in ["[0.0, 0.0, -1e308]", "[1e308, 0.0, 0.0]"] {
+        let e = refused(&config(HOOKE, &FLOOR.replace("[0.0, 0.0, 0.0]", point)));
+        assert!(e.contains("walls[0].point[") && e.contains("[-1000000, 1000000]"), "{e}");
+    }
+    // In-plane components do not otherwise matter; one box length outside is still accepted.
     builds(&config(HOOKE, &FLOOR.replace("point = [0.0, 0.0, 0.0]", "point = [1e5, -3.0, -0.1]")));
 }
 

@@ -1,14 +1,14 @@
 //! The native part of the `granflow` Python package (`granflow._granflow`): thin wrappers over
 //! the library types the command-line tool uses, so that the two give the same numbers.
 //!
-//! - [`Model`]: a constitutive model from a preset and parameter overrides
+//! - `Model`: a constitutive model from a preset and parameter overrides
 //!   (`granflow_rheology::patch::patched_preset`); one state as the JSON of `granflow state
-//!   --json` (the same [`StateRecord`]), many states as NumPy arrays with the GIL released, the
+//!   --json` (the same `StateRecord`), many states as NumPy arrays with the GIL released, the
 //!   inverses of shear tests and the avalanche state of thesis Ch. 4.
-//! - [`incline`]: the steady inclined-flow solver of thesis Sec. 6.4 from a config table (the
+//! - `incline`: the steady inclined-flow solver of thesis Sec. 6.4 from a config table (the
 //!   schema of `granflow incline`), returning the summary (`InclineSummary`) and the profile
 //!   columns.
-//! - [`PlaneShear`]: the plane-shear cell of thesis Sec. 3.2 (the schema of `granflow dem
+//! - `PlaneShear`: the plane-shear cell of thesis Sec. 3.2 (the schema of `granflow dem
 //!   plane-shear`), advanced in chunks with the GIL released so that Python can report progress,
 //!   with checkpoints that the command-line tool can resume and the other way round.
 //!
@@ -122,7 +122,7 @@ impl Model {
         })
     }
 
-    /// The values of [`STATE_ARRAYS`] at (e, γ̇d) (NaN where undefined), the regime (empty
+    /// The values of `STATE_ARRAYS` at (e, γ̇d) (NaN where undefined), the regime (empty
     /// when invalid) and the error or the flags.
     fn row(&self, e: f64, gd: f64) -> ([f64; 17], &'static str, String) {
         let nan = f64::NAN;
@@ -241,7 +241,7 @@ impl Model {
     }
 
     /// States at the pairs (e[k], γ̇d[k]) of two 1-D arrays of one length, with the GIL
-    /// released: a dict of float arrays ([`STATE_ARRAYS`], NaN where undefined or invalid),
+    /// released: a dict of float arrays (`STATE_ARRAYS`, NaN where undefined or invalid),
     /// `valid` (bool), `regime` (list of str, empty for invalid states) and `note` (list of
     /// str: why a state is invalid, or the flags raised on a valid one).
     fn states<'py>(

@@ -90,3 +90,11 @@ def test_bad_configs_name_the_key(tiny):
         bad = tiny.parent / "bad.bin"
         bad.write_bytes(b"not a checkpoint")
         granflow.PlaneShearCell.from_checkpoint(str(bad), 1)
+
+
+def test_frames_when_pandas_is_installed(tiny):
+    pd = pytest.importorskip("pandas")
+    r = granflow.plane_shear(tiny, progress=False)
+    ts = r.timeseries_frame()
+    assert isinstance(ts, pd.DataFrame) and list(ts["time"]) == r.timeseries["time"].tolist()
+    assert len(r.profiles_frame()) == len(r.profiles["z"])
