@@ -161,3 +161,19 @@ fn an_emptied_measurement_region_stops_the_run() {
         assert!(r.obs.values().iter().all(|v| v.is_finite()), "{:?}", r.obs);
     }
 }
+
+/// Sweep rerun: `procedure.growth_steps = 4294967296` ran for ever (within no cap) before the
+/// shearing, whose length alone was bounded.
+#[test]
+fn the_steps_before_shearing_are_bounded_too() {
+    for edit in [
+        (|c: &mut PlaneShearConfig| c.procedure.growth_steps = 4_294_967_296) as fn(&mut PlaneShearConfig),
+        |c| c.procedure.consolidation_steps = u64::MAX,
+        |c| c.shear.increment_steps = 1 << 40,
+    ] {
+        let mut c = table_c();
+        edit(&mut c);
+        let e = refused(&c);
+        assert!(e.contains("before the measured shearing") && e.contains("10000000000"), "{e}");
+    }
+}

@@ -442,6 +442,18 @@ impl PlaneShearConfig {
             ));
         }
         check_range("procedure.skin", p.skin, 0.0, f64::INFINITY, true, true)?;
+        // The phases before shearing have their own end, bounded like the shearing itself.
+        let set_up = u64::from(p.growth_stages)
+            .saturating_mul(p.growth_steps)
+            .saturating_add(p.consolidation_steps)
+            .saturating_add(u64::from(s.increments).saturating_mul(s.increment_steps));
+        if set_up > MAX_SHEAR_STEPS {
+            return Err(DemError::InvalidSetup(format!(
+                "procedure.growth_stages × procedure.growth_steps + procedure.consolidation_steps + \
+                 shear.increments × shear.increment_steps = {set_up} steps before the measured shearing, \
+                 more than the {MAX_SHEAR_STEPS} one run may take"
+            )));
+        }
         let m = &self.measure;
         if m.sample_every == 0 || m.record_samples == 0 {
             return Err(DemError::InvalidSetup(
