@@ -6,17 +6,25 @@
 //! - `summary.json`: convergence (`converged`, `iterations`, `residual_max` = R1,
 //!   `residual_scaled` = R2), `slip_velocity_hat`, `surface_velocity_hat`, `wall_seconds` and more;
 //! - `profiles.png` and `profiles.svg`: v_s, û, T̂ and F1 against Z (like thesis Figs. 6.8–6.10),
-//!   with the points of `--compare FILE.csv` overlaid.
+//!   with the points of `--compare FILE.csv` overlaid;
+//! - `comparison.json` (with `--compare`): model-minus-measured differences of v_s, û and T̂ at the
+//!   measured Z (model interpolated linearly), slip and surface velocity, computed by
+//!   [`granflow_incline::compare()`]; keys in docs/incline.md, "Comparing with measured or DEM
+//!   profiles".
 //!
 //! An unconverged solve is never written as `profile.csv`: the command writes `summary.json`
 //! (with `"converged": false`) and the last iterate as `unconverged_last_iterate.csv`, removes a
-//! stale `profile.csv`/`profiles.*` from an earlier run, and exits non-zero with the diagnostic.
+//! stale `profile.csv`/`profiles.*`/`comparison.json` from an earlier run, and exits non-zero with
+//! the diagnostic.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use granflow_incline::{GuessProfile, InclineConfig, InclineSummary, Profile, SolveResult, solve};
+use granflow_incline::{
+    GuessProfile, InclineConfig, InclineSummary, MeasuredProfile, Profile, ProfileComparison, SolveResult,
+    solve,
+};
 use granflow_plot::{Figure, Marker, Panel, Series};
 
 use crate::output::{CsvTable, Reuse, cell, prepare_out_dir, write_json};
@@ -31,8 +39,9 @@ pub struct Args {
     /// Output folder (created if needed).
     #[arg(long)]
     pub out: PathBuf,
-    /// Measured profile points to overlay on profiles.png: a CSV with a column `Z` and any of
-    /// `v_s`, `u_hat`, `T_hat`, `F1` (dimensionless as in profile.csv; empty cells are skipped).
+    /// Measured profile points to overlay on profiles.png and compare in comparison.json: a CSV
+    /// with a column `Z` and any of `v_s`, `u_hat`, `T_hat`, `F1` and the errors `v_s_err`,
+    /// `u_hat_err`, `T_hat_err` (dimensionless as in profile.csv; empty cells are skipped).
     #[arg(long)]
     pub compare: Option<PathBuf>,
     /// `--set KEY=VALUE` overrides of config keys (e.g. `--set geometry.angle_deg=24`,
@@ -141,6 +150,49 @@ fn read_columns(path: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<Option<f6
     Ok(cols)
 }
 
+/// Columns read from a `--compare` CSV, in this order ([`plot`] uses 0–4, [`measured`] all).
+const COMPARE_COLUMNS: [&str; 8] = ["Z", "v_s", "u_hat", "T_hat", "F1", "v_s_err", "u_hat_err", "T_hat_err"];
+
+/// The measured columns of [`COMPARE_COLUMNS`] as the comparison takes them.
+fn measured(cols: &[Vec<Option<f64>>]) -> MeasuredProfile<'_> {
+    let col = |k: usize| cols.get(k).map_or(&[][..], Vec::as_slice);
+    MeasuredProfile {
+        z: col(0),
+        solid_fraction: col(1),
+        velocity_hat: col(2),
+        temperature_hat: col(3),
+        solid_fraction_err: col(5),
+        velocity_hat_err: col(6),
+        temperature_hat_err: col(7),
+    }
+}
+
+/// comparison.json: the measured file's path and the comparison's keys.
+#[derive(serde::Serialize)]
+struct ComparisonFile<'a> {
+    /// The `--compare` path as given.
+    measured: String,
+    #[serde(flatten)]
+    comparison: &'a ProfileComparison,
+}
+
+/// The line printed after a comparison: the RMS differences of the compared quantities.
+fn comparison_line(c: &ProfileComparison, path: &Path) -> String {
+    let mut parts = Vec::new();
+    for (name, q) in [("v_s", &c.solid_fraction), ("u_hat", &c.velocity_hat), ("T_hat", &c.temperature_hat)] {
+        if let Some(q) = q {
+            match q.rms_difference {
+                Some(r) => parts.push(format!("{name} {r:.4e} ({} points)", q.points)),
+                None => parts.push(format!("{name} — (no point within Z ∈ [0, 1])")),
+            }
+        }
+    }
+    if parts.is_empty() {
+        parts.push("no v_s, u_hat or T_hat values to compare".to_string());
+    }
+    format!("RMS(model − measured) against {}: {}", path.display(), parts.join(", "))
+}
+
 fn write_profile(path: &Path, profile: &Profile) -> anyhow::Result<()> {
     let mut t = CsvTable::new(PROFILE_HEADER)?;
     for p in &profile.points {
@@ -233,7 +285,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let config: InclineConfig = read_config(&args.config, &args.set.set)?;
     let (problem, options) = config.problem().with_context(|| format!("{}", args.config.display()))?;
     let compare = match &args.compare {
-        Some(p) => Some(read_columns(p, &["Z", "v_s", "u_hat", "T_hat", "F1"])?),
+        Some(p) => Some(read_columns(p, &COMPARE_COLUMNS)?),
         None => None,
     };
     let guess = match &config.solver.initial_guess {
@@ -246,7 +298,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     prepare_out_dir(
         &args.out,
         "incline",
-        &["profile.csv", "profiles.png", "profiles.svg", "summary.json", "unconverged_last_iterate.csv"],
+        &[
+            "profile.csv",
+            "profiles.png",
+            "profiles.svg",
+            "summary.json",
+            "unconverged_last_iterate.csv",
+            "comparison.json",
+        ],
         Reuse::from_flags(false, args.force)?,
     )?;
     let start = Instant::now();
@@ -266,11 +325,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let out = &args.out;
     write_json(&out.join("summary.json"), &summary)?;
     let Some(profile) = profile else {
-        for stale in ["profile.csv", "profiles.png", "profiles.svg"] {
-            let p = out.join(stale);
-            if p.exists() {
-                std::fs::remove_file(&p).with_context(|| format!("removing stale {}", p.display()))?;
-            }
+        for stale in ["profile.csv", "profiles.png", "profiles.svg", "comparison.json"] {
+            remove_stale(&out.join(stale))?;
         }
         let last = out.join("unconverged_last_iterate.csv");
         write_last_iterate(&last, &result)?;
@@ -288,10 +344,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     write_profile(&out.join("profile.csv"), &profile)?;
     let title = format!("{} θ = {:.1}°", config.rheology.preset, g.inclination.to_degrees());
     plot(&out.join("profiles.png"), &out.join("profiles.svg"), &profile, &title, compare.as_deref())?;
-    let stale = out.join("unconverged_last_iterate.csv");
-    if stale.exists() {
-        std::fs::remove_file(&stale).with_context(|| format!("removing stale {}", stale.display()))?;
-    }
+    remove_stale(&out.join("unconverged_last_iterate.csv"))?;
+    let comparison = match (&args.compare, &compare) {
+        (Some(path), Some(cols)) => {
+            let comparison = granflow_incline::compare(&profile, &measured(cols));
+            let file = ComparisonFile { measured: path.display().to_string(), comparison: &comparison };
+            write_json(&out.join("comparison.json"), &file)?;
+            Some(comparison_line(&comparison, path))
+        }
+        _ => {
+            remove_stale(&out.join("comparison.json"))?;
+            None
+        }
+    };
     println!(
         "converged in {} iterations (R1 = {:.2e}, R2 = {:.2e}, {:.1} ms): slip û = {:.4}, surface û = {:.4}; wrote {}",
         report.iterations,
@@ -302,6 +367,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         profile.surface_velocity_hat(),
         out.display()
     );
+    if let Some(line) = comparison {
+        println!("{line}");
+    }
+    Ok(())
+}
+
+/// Removes a file left by an earlier run, if there is one.
+fn remove_stale(path: &Path) -> anyhow::Result<()> {
+    if path.exists() {
+        std::fs::remove_file(path).with_context(|| format!("removing stale {}", path.display()))?;
+    }
     Ok(())
 }
 

@@ -47,6 +47,7 @@
 //! ```
 
 pub mod cases;
+pub mod compare;
 pub mod config;
 pub mod error;
 mod guess;
@@ -59,6 +60,7 @@ pub mod solver;
 pub mod summary;
 
 pub use cases::{THESIS_CASES, thesis_case};
+pub use compare::{MeasuredProfile, ProfileComparison, compare};
 pub use config::InclineConfig;
 pub use error::{InclineError, Result};
 pub use guess::GuessProfile;
