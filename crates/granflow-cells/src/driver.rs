@@ -27,6 +27,10 @@ pub enum Phase {
     Shearing,
     /// Steady state measured (or the longest run time reached).
     Done,
+    /// Settling at rest under gravity (the inclined chute, before the flow starts).
+    Settling,
+    /// Flowing down the incline, until a measured steady state (the inclined chute).
+    Flowing,
 }
 
 impl Phase {
@@ -38,6 +42,8 @@ impl Phase {
             Phase::Ramp => "ramp",
             Phase::Shearing => "shearing",
             Phase::Done => "done",
+            Phase::Settling => "settling",
+            Phase::Flowing => "flowing",
         }
     }
 }

@@ -11,10 +11,12 @@
 //! |---|---|
 //! | [`driver`] | the phase sequence every cell follows, [`driver::Experiment`] and the run loop with checkpoints |
 //! | [`plane_shear`] | the plane-shear cell of thesis Sec. 3.2 (App. A.1, A.3) |
+//! | [`chute`] | the inclined chute of thesis Sec. 3.4 (App. A.2, A.3) |
 //! | [`servo`] | stress control by the servo law of thesis Eq. 3.4 |
 //! | [`measure`] | slab stress (contact + kinetic, Eq. 3.5), layer profiles (Eq. 3.6, 3.11), coordination, sliding |
 //! | [`steady`] | block averaging (Flyvbjerg–Petersen), steady-state detection |
 
+pub mod chute;
 pub mod driver;
 pub mod measure;
 pub mod plane_shear;

@@ -479,27 +479,7 @@ impl PlaneShearConfig {
     /// The flowing spheres' size classes: App. A.1's classes scaled by d / 0.04 m, counts scaled
     /// to `cell.particles` by largest remainders.
     pub fn size_classes(&self) -> Vec<SizeClass> {
-        let classes =
-            app_a1_size_classes(APP_A1_LISTING_MEAN_DIAMETER * self.cell.diameter / APP_A1_NOMINAL_DIAMETER);
-        let n = self.cell.particles;
-        if n == APP_A1_PARTICLES {
-            return classes;
-        }
-        let exact: Vec<f64> =
-            classes.iter().map(|c| c.count as f64 * n as f64 / APP_A1_PARTICLES as f64).collect();
-        let mut counts: Vec<usize> = exact.iter().map(|x| x.floor() as usize).collect();
-        let mut order: Vec<usize> = (0..classes.len()).collect();
-        order.sort_by(|&a, &b| (exact[b] - exact[b].floor()).total_cmp(&(exact[a] - exact[a].floor())));
-        let missing = n - counts.iter().sum::<usize>();
-        for &k in order.iter().take(missing) {
-            counts[k] += 1;
-        }
-        classes
-            .iter()
-            .zip(counts)
-            .map(|(c, count)| SizeClass { diameter: c.diameter, count })
-            .filter(|c| c.count > 0)
-            .collect()
+        app_a1_classes(self.cell.diameter, self.cell.particles)
     }
 }
 
@@ -515,4 +495,31 @@ pub(crate) fn note(e: DemError, text: &str) -> DemError {
         }
         e => e,
     }
+}
+
+/// The size distribution of App. A.1 (seven classes from 0.8125 d to 1.104 d at generation,
+/// doubled by growth) for mean diameter `diameter` and `particles` spheres: the listing's counts
+/// scaled to `particles` by largest remainders (exact for 750). The inclined-flow listing of
+/// App. A.2 uses the same radii.
+pub fn app_a1_classes(diameter: f64, particles: usize) -> Vec<SizeClass> {
+    let classes = app_a1_size_classes(APP_A1_LISTING_MEAN_DIAMETER * diameter / APP_A1_NOMINAL_DIAMETER);
+    let n = particles;
+    if n == APP_A1_PARTICLES {
+        return classes;
+    }
+    let exact: Vec<f64> =
+        classes.iter().map(|c| c.count as f64 * n as f64 / APP_A1_PARTICLES as f64).collect();
+    let mut counts: Vec<usize> = exact.iter().map(|x| x.floor() as usize).collect();
+    let mut order: Vec<usize> = (0..classes.len()).collect();
+    order.sort_by(|&a, &b| (exact[b] - exact[b].floor()).total_cmp(&(exact[a] - exact[a].floor())));
+    let missing = n - counts.iter().sum::<usize>();
+    for &k in order.iter().take(missing) {
+        counts[k] += 1;
+    }
+    classes
+        .iter()
+        .zip(counts)
+        .map(|(c, count)| SizeClass { diameter: c.diameter, count })
+        .filter(|c| c.count > 0)
+        .collect()
 }

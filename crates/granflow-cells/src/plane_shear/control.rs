@@ -94,7 +94,7 @@ impl PlaneShearCell {
         match self.state.phase {
             Phase::Growth => self.growth_step(),
             Phase::Consolidation | Phase::Ramp | Phase::Shearing => self.controlled_step(),
-            Phase::Done => Ok(()),
+            Phase::Done | Phase::Settling | Phase::Flowing => Ok(()),
         }
     }
 

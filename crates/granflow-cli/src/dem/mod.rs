@@ -1,6 +1,7 @@
 //! `granflow dem …`: discrete element simulations.
 
 mod bench;
+mod chute;
 mod plane_shear;
 mod run;
 
@@ -13,6 +14,8 @@ pub enum DemCommand {
     Bench(bench::Args),
     /// The thesis's plane-shear cell (Sec. 3.2) to steady state.
     PlaneShear(plane_shear::Args),
+    /// The thesis's inclined chute (Sec. 3.4) to a steady flow.
+    Chute(chute::Args),
 }
 
 /// Dispatches a DEM subcommand.
@@ -21,6 +24,7 @@ pub fn run(cmd: DemCommand) -> anyhow::Result<()> {
         DemCommand::Run(a) => run::run(a),
         DemCommand::Bench(a) => bench::run(a),
         DemCommand::PlaneShear(a) => plane_shear::run(a),
+        DemCommand::Chute(a) => chute::run(a),
     }
 }
 

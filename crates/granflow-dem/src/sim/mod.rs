@@ -390,6 +390,17 @@ impl Simulation {
         }
     }
 
+    /// Sets the body acceleration g (m/s², each component within ±[`MAX_GRAVITY`]), e.g. to
+    /// tilt gravity to (g sin θ, 0, −g cos θ) for an inclined flow after settling (thesis
+    /// Sec. 3.4.1). Forces already computed stay valid: gravity enters in the kick only.
+    pub fn set_gravity(&mut self, gravity: Vec3) -> Result<(), DemError> {
+        for (k, &g) in gravity.iter().enumerate() {
+            check_range(&format!("gravity[{k}]"), g, -MAX_GRAVITY, MAX_GRAVITY, false, false)?;
+        }
+        self.cfg.gravity = gravity;
+        Ok(())
+    }
+
     /// Time step Δt, s.
     pub fn time_step(&self) -> f64 {
         self.dt

@@ -1,0 +1,812 @@
+//! The inclined chute of thesis Sec. 3.4 (App. A.2, A.3): spheres flowing down a fixed rough
+//! base in a box periodic along and across the flow, under gravity (g sin θ, 0, −g cos θ)
+//! instead of a tilted base (Sec. 3.4.1).
+//!
+//! # Procedure
+//! 1. **Growth** (App. A.2 `ini rad mult 2`): the flowing spheres are generated at random at
+//!    half size in the box above the base and grown to full size in `growth_stages` stages,
+//!    under vertical gravity.
+//! 2. **Settling** (`procedure.settle_time`) under vertical gravity. The thesis consolidates
+//!    inside frictionless vertical walls under the inclined gravity and then replaces the walls
+//!    by periodic boundaries; here the box is periodic from the start and gravity is vertical
+//!    until the flow starts, which gives the same settled packing at rest without walls.
+//! 3. **Flowing**: gravity tilted; records of `measure.record_samples` samples every
+//!    `measure.sample_every` steps (Sec. 3.4.3: every 10 steps); after `measure.min_flow_time`
+//!    the run ends at the first window of at least `measure.min_average_time` over which the
+//!    mean velocity and the kinetic energy per mass pass the drift test
+//!    ([`crate::steady::DriftTest`]); a flow that stops (mean velocity below
+//!    `measure.stopped_velocity` √(g d)) ends at once; at `measure.max_flow_time` without a
+//!    steady window the run ends and the summary reports the trend.
+//!
+//! # Measurements (Sec. 3.4.3)
+//! Layers of thickness d_max from the top of the base (the highest base sphere's top), fixed
+//! when the flow starts and reaching 3 d above the settled surface; in each, solid fraction by
+//! Eq. 3.11 with exact sphere slices, mean velocity and the fluctuations of Eq. 3.6 (each sphere
+//! weighted by its mass share in the layer), with block-averaged standard errors over the
+//! records of the steady window. The granular temperature T = (⟨u′²_x⟩ + ⟨u²_y⟩ + ⟨u²_z⟩)/3 is
+//! reported twice: about the layer's time-averaged mean velocity (Eq. 3.6, as the thesis does)
+//! and about each sample's own layer mean (`temperature_own_mean`); in a narrow periodic cell
+//! the first also counts slow collective oscillations of the whole column, and the difference
+//! is their size. The flow depth H is the solids volume per unit area divided by the bulk solid
+//! fraction (the mean over the layers between 0.2 H and 0.8 H, found by fixed-point iteration),
+//! the profiles are also given in the dimensionless form of Eq. 6.22j: Z = z/H,
+//! û = u/√(g H sin θ), T̂ = T/(g d cos θ).
+
+mod config;
+
+use serde::{Deserialize, Serialize};
+
+pub use config::*;
+
+pub use crate::driver::{Phase, Progress};
+use crate::measure::{LayerSums, Layers};
+use crate::steady::{Estimate, block_average, steady_start};
+use granflow_dem::checkpoint;
+use granflow_dem::domain::Domain;
+use granflow_dem::error::DemError;
+use granflow_dem::group::Motion;
+use granflow_dem::insertion::{SizeClass, random_packing};
+use granflow_dem::particles::ParticleSpec;
+use granflow_dem::sim::{SimConfig, Simulation};
+
+/// One record: means over its samples.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChuteRecord {
+    /// Engine time of the last sample, s.
+    pub time: f64,
+    /// Time since the flow started (negative before), s.
+    pub flow_time: f64,
+    /// Phase.
+    pub phase: Phase,
+    /// Mass-weighted mean x-velocity of the flowing spheres, m/s.
+    pub mean_velocity: f64,
+    /// Translational kinetic energy per mass of the flowing spheres, ½⟨u²⟩, J/kg.
+    pub kinetic_energy: f64,
+    /// Contacts per flowing sphere (all contacts counted twice over spheres).
+    pub coordination_number: f64,
+    /// Layer sums of the record (flowing phase only).
+    pub layers: Vec<LayerSums>,
+    /// Per layer: Σ over samples of Σ m (u − ū_sample)² (all three components, ū_sample the
+    /// layer's mean in that sample), kg m²/s².
+    pub own_mean_fluctuation: Vec<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct ChuteState {
+    /// Kept as JSON text in checkpoints: the contact law is an internally tagged enum, which
+    /// postcard (not self-describing) cannot read back.
+    #[serde(with = "config_as_json")]
+    config: ChuteConfig,
+    base_group: u32,
+    base_top: f64,
+    dmax: f64,
+    area: f64,
+    flow_ids: Vec<u32>,
+    full_radius: Vec<f64>,
+    phase: Phase,
+    phase_steps: u64,
+    growth_stage: u32,
+    settle_steps: u64,
+    flow_start_time: f64,
+    layers: Option<Layers>,
+    records: Vec<ChuteRecord>,
+    first_flow_record: usize,
+    current: Option<ChuteRecord>,
+    samples_in_record: u64,
+    steady_start: Option<usize>,
+    outcome: Option<Outcome>,
+}
+
+mod config_as_json {
+    use super::ChuteConfig;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub(super) fn serialize<S: Serializer>(c: &ChuteConfig, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&serde_json::to_string(c).map_err(serde::ser::Error::custom)?)
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<ChuteConfig, D::Error> {
+        let text = String::deserialize(d)?;
+        serde_json::from_str(&text).map_err(serde::de::Error::custom)
+    }
+}
+
+/// How a chute run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// A steady window was measured.
+    Steady,
+    /// The flow stopped (mean velocity below `measure.stopped_velocity` √(g d)).
+    Stopped,
+    /// No steady window by `measure.max_flow_time`, and the mean velocity still grew.
+    Accelerating,
+    /// No steady window by `measure.max_flow_time`, without a significant trend.
+    Unsteady,
+}
+
+impl Outcome {
+    /// Name as in summary.json.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Outcome::Steady => "steady",
+            Outcome::Stopped => "stopped",
+            Outcome::Accelerating => "accelerating",
+            Outcome::Unsteady => "unsteady",
+        }
+    }
+}
+
+/// The inclined-chute experiment.
+#[derive(Clone, Debug)]
+pub struct ChuteCell {
+    /// The engine (read freely; stepping goes through [`ChuteCell::advance`]).
+    pub sim: Simulation,
+    state: ChuteState,
+}
+
+/// Random sequential addition of discs of diameter `dia` in the periodic rectangle
+/// [0, lx) × [0, ly): `attempts` tries (a bumpy base, see [`BaseKind::Bumpy`]).
+fn rsa_monolayer(lx: f64, ly: f64, dia: f64, seed: u64, attempts: usize) -> Vec<[f64; 2]> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x5eed_ba5e);
+    let mut out: Vec<[f64; 2]> = Vec::new();
+    for _ in 0..attempts {
+        let p = [rng.random::<f64>() * lx, rng.random::<f64>() * ly];
+        let clear = out.iter().all(|q| {
+            let mut dx = (p[0] - q[0]).abs();
+            let mut dy = (p[1] - q[1]).abs();
+            dx = dx.min(lx - dx);
+            dy = dy.min(ly - dy);
+            dx * dx + dy * dy >= dia * dia
+        });
+        if clear {
+            out.push(p);
+        }
+    }
+    out
+}
+
+impl ChuteCell {
+    /// Builds the cell: the base, the flowing spheres at half size; nothing is stepped yet.
+    pub fn new(config: ChuteConfig) -> Result<Self, DemError> {
+        config.validate()?;
+        let c = &config.cell;
+        let d = c.diameter;
+        let (lx, ly, lz) = (c.length * d, c.width * d, c.height * d);
+        let domain = Domain { lo: [0.0; 3], hi: [lx, ly, lz], periodic: [true, true, false] };
+        let mut sc = SimConfig::new(domain, config.material, d);
+        sc.contact = config.contact;
+        sc.skin = config.procedure.skin * d;
+        sc.gravity = [0.0, 0.0, -config.flow.gravity];
+        let mut sim = Simulation::new(sc)?;
+        // A frictionless lid keeps a rare ballistic sphere inside the box.
+        sim.add_wall(granflow_dem::wall::PlaneWall::new([0.0, 0.0, lz], [0.0, 0.0, -1.0], 0.0))?;
+        let rb = 0.5 * config.base.diameter * d;
+        let base_group = sim.add_group("base", Motion::Prescribed, [0.5 * lx, 0.5 * ly, rb]);
+        let mut base_top: f64 = 0.0;
+        match config.base.kind {
+            BaseKind::Flat => {
+                let (nx, ny) = (
+                    (lx / (2.0 * rb)).floor().max(1.0) as usize,
+                    (ly / (2.0 * rb)).floor().max(1.0) as usize,
+                );
+                let (sx, sy) = (lx / nx as f64, ly / ny as f64);
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let mut s = ParticleSpec::new([(i as f64 + 0.5) * sx, (j as f64 + 0.5) * sy, rb], rb);
+                        s.group = base_group;
+                        sim.add_particle(s)?;
+                    }
+                }
+                base_top = 2.0 * rb;
+            }
+            BaseKind::Bumpy => {
+                use rand::{RngExt, SeedableRng};
+                let discs =
+                    rsa_monolayer(lx, ly, 2.0 * rb, c.seed, 200 * ((lx * ly) / (rb * rb)).ceil() as usize);
+                let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(c.seed ^ 0xb0b0);
+                for p in discs {
+                    let z = rb + config.base.roughness * d * rng.random::<f64>();
+                    let mut s = ParticleSpec::new([p[0], p[1], z], rb);
+                    s.group = base_group;
+                    sim.add_particle(s)?;
+                    base_top = base_top.max(z + rb);
+                }
+            }
+        }
+        let full: Vec<SizeClass> = config.size_classes();
+        let half: Vec<SizeClass> =
+            full.iter().map(|k| SizeClass { diameter: 0.5 * k.diameter, count: k.count }).collect();
+        let dmax = full.iter().map(|k| k.diameter).fold(0.0, f64::max);
+        let flow_volume: f64 =
+            full.iter().map(|k| k.count as f64 * std::f64::consts::PI / 6.0 * k.diameter.powi(3)).sum();
+        let free_height = lz - base_top - dmax;
+        let fill = flow_volume / (lx * ly * free_height);
+        if fill > 0.55 {
+            return Err(DemError::InvalidSetup(format!(
+                "{} flowing spheres fill {fill:.3} of the box above the base at full size (more than 0.55): \
+                 raise cell.height = {} or lower cell.particles",
+                c.particles, c.height
+            )));
+        }
+        let placed = random_packing(
+            &domain,
+            [0.0, 0.0, base_top + 0.5 * dmax],
+            [lx, ly, lz - 0.5 * dmax],
+            &half,
+            0.0,
+            c.seed,
+            1_000_000,
+        )?;
+        let mut flow_ids = Vec::with_capacity(placed.len());
+        let mut full_radius = Vec::with_capacity(placed.len());
+        for p in &placed {
+            // Added at full size to take the time step of the grown packing, then shrunk.
+            let k = sim.add_particle(ParticleSpec::new(p.position, 2.0 * p.radius))?;
+            flow_ids.push(sim.particles.id[k]);
+            full_radius.push(2.0 * p.radius);
+        }
+        if let granflow_dem::contact::ContactModel::Hooke(h) = &config.contact {
+            let lightest =
+                (0..sim.particles.len()).map(|k| sim.particles.mass[k]).fold(f64::INFINITY, f64::min);
+            h.validate_damping(lightest)?;
+        }
+        match config.procedure.time_step {
+            Some(dt) => sim.set_explicit_time_step(
+                dt,
+                config.procedure.allow_large_time_step,
+                "procedure.time_step",
+                "procedure.safety_factor",
+            )?,
+            None => {
+                sim.set_time_step_from_safety_factor(config.procedure.safety_factor)?;
+            }
+        }
+        let dt = sim.time_step();
+        let settle_steps = (config.procedure.settle_time / dt).ceil() as u64;
+        let record_steps = config.measure.sample_every * config.measure.record_samples;
+        let record_seconds = dt * record_steps as f64;
+        let window_records = config.measure.min_average_time / record_seconds;
+        if window_records.is_nan() || window_records < MIN_WINDOW_RECORDS as f64 {
+            return Err(DemError::InvalidSetup(format!(
+                "measure.sample_every × measure.record_samples = {record_steps} steps of {dt:.3e} s make one record \
+                 of {record_seconds:.3e} s, so measure.min_average_time = {} s holds {window_records:.1} records; \
+                 at least {MIN_WINDOW_RECORDS} are needed",
+                config.measure.min_average_time
+            )));
+        }
+        let total = u64::from(config.procedure.growth_stages)
+            .saturating_mul(config.procedure.growth_steps)
+            .saturating_add(settle_steps)
+            .saturating_add((config.max_flow_time() / dt).ceil() as u64);
+        if total > MAX_STEPS {
+            return Err(DemError::InvalidSetup(format!(
+                "growth, settling and measure.max_flow_time = {} s make {total} steps of {dt:.3e} s, more than the \
+                 {MAX_STEPS} one run may take",
+                config.max_flow_time()
+            )));
+        }
+        for (&id, &rf) in flow_ids.iter().zip(&full_radius) {
+            let k = sim.index_of(id).ok_or_else(|| DemError::InvalidSetup("sphere lost".into()))?;
+            sim.set_radius(k, 0.5 * rf)?;
+        }
+        let state = ChuteState {
+            config,
+            base_group,
+            base_top,
+            dmax,
+            area: lx * ly,
+            flow_ids,
+            full_radius,
+            phase: Phase::Growth,
+            phase_steps: 0,
+            growth_stage: 0,
+            settle_steps,
+            flow_start_time: f64::NAN,
+            layers: None,
+            records: Vec::new(),
+            first_flow_record: 0,
+            current: None,
+            samples_in_record: 0,
+            steady_start: None,
+            outcome: None,
+        };
+        Ok(ChuteCell { sim, state })
+    }
+
+    /// The config the cell was built from.
+    pub fn config(&self) -> &ChuteConfig {
+        &self.state.config
+    }
+
+    /// All records (settling and flowing).
+    pub fn records(&self) -> &[ChuteRecord] {
+        &self.state.records
+    }
+
+    /// The measurement layers (known once the flow starts).
+    pub fn layers(&self) -> Option<&Layers> {
+        self.state.layers.as_ref()
+    }
+
+    /// Height of the top of the base, m.
+    pub fn base_top(&self) -> f64 {
+        self.state.base_top
+    }
+
+    /// True when the run has ended (steady, stopped, or at the longest flowing time).
+    pub fn is_finished(&self) -> bool {
+        self.state.phase == Phase::Done
+    }
+
+    /// How the run ended (None while running).
+    pub fn outcome(&self) -> Option<Outcome> {
+        self.state.outcome
+    }
+
+    fn steps_per_record(&self) -> u64 {
+        self.state.config.measure.sample_every * self.state.config.measure.record_samples
+    }
+
+    /// Where the run stands.
+    pub fn progress(&self) -> Progress {
+        let s = &self.state;
+        let p = &s.config.procedure;
+        let dt = self.sim.time_step();
+        let set_up = u64::from(p.growth_stages) * p.growth_steps + s.settle_steps;
+        let flow_steps = (s.config.measure.min_flow_time / dt).ceil() as u64;
+        let done_flow = self.flow_time().max(0.0) / dt;
+        let estimate = set_up + flow_steps.max(done_flow as u64 + self.steps_per_record());
+        Progress {
+            phase: s.phase,
+            step: self.sim.step_count(),
+            estimated_total_steps: if s.phase == Phase::Done { self.sim.step_count() } else { estimate },
+            shear_time: self.flow_time(),
+        }
+    }
+
+    fn flow_time(&self) -> f64 {
+        if self.state.flow_start_time.is_nan() { -1.0 } else { self.sim.time() - self.state.flow_start_time }
+    }
+
+    /// Advances at most `max_steps` steps (fewer at the end).
+    pub fn advance(&mut self, max_steps: u64) -> Result<(), DemError> {
+        let mut left = max_steps;
+        while left > 0 && self.state.phase != Phase::Done {
+            match self.state.phase {
+                Phase::Growth => {
+                    let p = self.state.config.procedure;
+                    if self.state.phase_steps == 0 {
+                        let stage = self.state.growth_stage + 1;
+                        let factor = 0.5 + 0.5 * f64::from(stage) / f64::from(p.growth_stages);
+                        for (&id, &rf) in self.state.flow_ids.iter().zip(&self.state.full_radius) {
+                            if let Some(k) = self.sim.index_of(id) {
+                                self.sim.set_radius(k, factor * rf)?;
+                            }
+                        }
+                    }
+                    let n = (p.growth_steps - self.state.phase_steps).min(left);
+                    self.sim.run(n)?;
+                    self.check_inside("growth")?;
+                    left -= n;
+                    self.state.phase_steps += n;
+                    if self.state.phase_steps == p.growth_steps {
+                        self.state.phase_steps = 0;
+                        self.state.growth_stage += 1;
+                        if self.state.growth_stage == p.growth_stages {
+                            self.state.phase = Phase::Settling;
+                        }
+                    }
+                }
+                Phase::Settling => {
+                    let n = (self.state.settle_steps - self.state.phase_steps).min(left);
+                    self.sim.run(n)?;
+                    left -= n;
+                    self.state.phase_steps += n;
+                    if self.state.phase_steps >= self.state.settle_steps {
+                        self.check_inside("settling")?;
+                        self.start_flow()?;
+                    }
+                }
+                Phase::Flowing => {
+                    let every = self.state.config.measure.sample_every;
+                    let n = (every - self.state.phase_steps % every).min(left);
+                    self.sim.run(n)?;
+                    left -= n;
+                    self.state.phase_steps += n;
+                    if self.state.phase_steps.is_multiple_of(every) {
+                        self.sample()?;
+                    }
+                }
+                _ => {
+                    self.state.phase = Phase::Done;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A sphere below the base or above the lid means a blown-up set-up.
+    fn check_inside(&self, phase: &str) -> Result<(), DemError> {
+        let p = &self.sim.particles;
+        let lz = self.state.config.cell.height * self.state.config.cell.diameter;
+        for k in 0..p.len() {
+            let z = p.position[k][2];
+            if self.sim.is_free(k) && !(z > 0.0 && z < lz) {
+                return Err(DemError::InvalidSetup(format!(
+                    "sphere {} left the box during {phase} (z = {z} m): lower cell.particles, raise cell.height or \
+                     procedure.growth_stages",
+                    p.id[k]
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn start_flow(&mut self) -> Result<(), DemError> {
+        let f = self.state.config.flow;
+        let theta = f.angle_deg.to_radians();
+        self.sim.set_gravity([f.gravity * theta.sin(), 0.0, -f.gravity * theta.cos()])?;
+        let p = &self.sim.particles;
+        let top = (0..p.len())
+            .filter(|&k| self.sim.is_free(k))
+            .map(|k| p.position[k][2] + p.radius[k])
+            .fold(self.state.base_top, f64::max);
+        let d = self.state.config.cell.diameter;
+        let lz = self.state.config.cell.height * d;
+        let reach = (top + 3.0 * d).min(lz) - self.state.base_top;
+        let count = (reach / self.state.dmax).ceil().max(1.0) as usize;
+        self.state.layers = Some(Layers {
+            base: self.state.base_top,
+            thickness: self.state.dmax,
+            count,
+            area: self.state.area,
+        });
+        self.state.phase = Phase::Flowing;
+        self.state.phase_steps = 0;
+        self.state.flow_start_time = self.sim.time();
+        self.state.first_flow_record = self.state.records.len();
+        Ok(())
+    }
+
+    /// One sample of the flowing phase; closes a record every `record_samples` samples.
+    fn sample(&mut self) -> Result<(), DemError> {
+        let layers = self.state.layers.ok_or_else(|| DemError::InvalidSetup("no layers".into()))?;
+        let p = &self.sim.particles;
+        let (mut m, mut mu, mut mu2) = (0.0, 0.0, 0.0);
+        for k in 0..p.len() {
+            if self.sim.is_free(k) {
+                let v = p.velocity[k];
+                m += p.mass[k];
+                mu += p.mass[k] * v[0];
+                mu2 += p.mass[k] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            }
+        }
+        let mut one = vec![LayerSums::default(); layers.count];
+        layers.accumulate(&self.sim, &mut one);
+        let contacts = self.sim.thermo().contacts as f64;
+        let flowing = self.state.flow_ids.len() as f64;
+        let (time, flow_time) = (self.sim.time(), self.flow_time());
+        let rec = self.state.current.get_or_insert_with(|| ChuteRecord {
+            time,
+            flow_time,
+            phase: Phase::Flowing,
+            mean_velocity: 0.0,
+            kinetic_energy: 0.0,
+            coordination_number: 0.0,
+            layers: vec![LayerSums::default(); layers.count],
+            own_mean_fluctuation: vec![0.0; layers.count],
+        });
+        rec.time = time;
+        rec.flow_time = flow_time;
+        rec.mean_velocity += mu / m;
+        rec.kinetic_energy += 0.5 * mu2 / m;
+        rec.coordination_number += 2.0 * contacts / flowing;
+        for (l, s) in one.iter().enumerate() {
+            rec.layers[l].add(s);
+            if s.mass > 0.0 {
+                // Σ m (u − ū)² = Σ m u² − (Σ m u)²/Σ m, per component, ū this sample's mean.
+                rec.own_mean_fluctuation[l] += (s.mux2 - s.mux * s.mux / s.mass)
+                    + (s.muy2 - s.muy * s.muy / s.mass)
+                    + (s.muz2 - s.muz * s.muz / s.mass);
+            }
+        }
+        self.state.samples_in_record += 1;
+        let samples = self.state.config.measure.record_samples;
+        if self.state.samples_in_record == samples {
+            let mut rec =
+                self.state.current.take().ok_or_else(|| DemError::InvalidSetup("no record".into()))?;
+            let n = samples as f64;
+            rec.mean_velocity /= n;
+            rec.kinetic_energy /= n;
+            rec.coordination_number /= n;
+            if !(rec.mean_velocity.is_finite() && rec.kinetic_energy.is_finite()) {
+                return Err(DemError::InvalidSetup(format!(
+                    "non-finite record at t = {time} s (mean velocity {}, kinetic energy {})",
+                    rec.mean_velocity, rec.kinetic_energy
+                )));
+            }
+            self.state.records.push(rec);
+            self.state.samples_in_record = 0;
+            self.check_end();
+        }
+        Ok(())
+    }
+
+    fn check_end(&mut self) {
+        let s = &self.state;
+        let m = &s.config.measure;
+        let flow = &s.records[s.first_flow_record..];
+        let last = flow.last().map_or(0.0, |r| r.flow_time);
+        let g = s.config.flow.gravity;
+        let d = s.config.cell.diameter;
+        let scale = (g * d).sqrt();
+        if last >= m.min_flow_time
+            && flow.last().is_some_and(|r| r.mean_velocity.abs() < m.stopped_velocity * scale)
+        {
+            self.finish(Outcome::Stopped, None);
+            return;
+        }
+        if last >= m.min_flow_time {
+            let dt_rec = self.sim.time_step() * self.steps_per_record() as f64;
+            let min_window = (m.min_average_time / dt_rec).ceil() as usize;
+            let first = flow.iter().position(|r| r.flow_time >= m.min_flow_time).unwrap_or(flow.len());
+            let u: Vec<f64> = flow.iter().map(|r| r.mean_velocity).collect();
+            let ke: Vec<f64> = flow.iter().map(|r| r.kinetic_energy).collect();
+            let stride = (min_window / 8).max(1);
+            if let Some(start) = steady_start(&[&u, &ke], first, stride, min_window, &m.drift) {
+                self.finish(Outcome::Steady, Some(s.first_flow_record + start));
+                return;
+            }
+        }
+        if last >= s.config.max_flow_time() {
+            let half = flow.len() / 2;
+            let t: Vec<f64> = flow[half..].iter().map(|r| r.flow_time).collect();
+            let u: Vec<f64> = flow[half..].iter().map(|r| r.mean_velocity).collect();
+            let (slope, _) = crate::measure::linear_fit(&t, &u);
+            let b = block_average(&u);
+            let span = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
+            let outcome = if slope * span > 2.0 * b.std_err.max(1e-12) && slope > 0.0 {
+                Outcome::Accelerating
+            } else {
+                Outcome::Unsteady
+            };
+            let start = self.state.first_flow_record + half;
+            self.finish(outcome, Some(start));
+        }
+    }
+
+    fn finish(&mut self, outcome: Outcome, start: Option<usize>) {
+        self.state.outcome = Some(outcome);
+        self.state.steady_start = start;
+        self.state.phase = Phase::Done;
+    }
+
+    /// Serialises the engine and the experiment (restorable bit for bit) with a caller blob.
+    pub fn to_checkpoint(&self, extra: &[u8]) -> Result<Vec<u8>, DemError> {
+        let blob = postcard::to_allocvec(&(&self.state, extra))
+            .map_err(|e| DemError::Checkpoint(format!("chute state: {e}")))?;
+        checkpoint::to_bytes(&self.sim, &blob)
+    }
+
+    /// Restores a cell and the caller blob.
+    pub fn from_checkpoint(bytes: &[u8]) -> Result<(Self, Vec<u8>), DemError> {
+        let (sim, blob) = checkpoint::from_bytes(bytes)?;
+        let (state, extra): (ChuteState, Vec<u8>) =
+            postcard::from_bytes(&blob).map_err(|e| DemError::Checkpoint(format!("chute state: {e}")))?;
+        Ok((Self { sim, state }, extra))
+    }
+
+    /// The records of the averaging window (steady window, or the last half of the flowing
+    /// records when none was steady).
+    fn window(&self) -> &[ChuteRecord] {
+        let s = &self.state;
+        let start =
+            s.steady_start.unwrap_or(s.first_flow_record + (s.records.len() - s.first_flow_record) / 2);
+        &s.records[start.min(s.records.len())..]
+    }
+
+    /// The profiles and the summary of the averaging window; an error before the run ends.
+    pub fn summary(&self) -> Result<ChuteSummary, DemError> {
+        let s = &self.state;
+        let outcome = s.outcome.ok_or_else(|| DemError::InvalidSetup("the run has not finished".into()))?;
+        let layers = s.layers.ok_or_else(|| DemError::InvalidSetup("the flow never started".into()))?;
+        let w = self.window();
+        if w.len() < 2 {
+            return Err(DemError::InvalidSetup("fewer than two records to average".into()));
+        }
+        let c = &s.config;
+        let (g, d) = (c.flow.gravity, c.cell.diameter);
+        let theta = c.flow.angle_deg.to_radians();
+        // Per record and layer: v_s, u, T (about the time mean of the window), T (own mean).
+        let nl = layers.count;
+        let mut total = vec![LayerSums::default(); nl];
+        for r in w {
+            for (t, l) in total.iter_mut().zip(&r.layers) {
+                t.add(l);
+            }
+        }
+        let mean_u: Vec<f64> =
+            total.iter().map(|t| if t.mass > 0.0 { t.mux / t.mass } else { f64::NAN }).collect();
+        let series = |f: &dyn Fn(&ChuteRecord, usize) -> f64, l: usize| -> Estimate {
+            let x: Vec<f64> = w.iter().map(|r| f(r, l)).filter(|x| x.is_finite()).collect();
+            if x.len() < 2 {
+                return Estimate::new(f64::NAN, f64::NAN);
+            }
+            let b = block_average(&x);
+            Estimate::new(b.mean, b.std_err)
+        };
+        let vs_of = |r: &ChuteRecord, l: usize| {
+            r.layers[l].volume / (r.layers[l].samples.max(1) as f64 * layers.area * layers.thickness)
+        };
+        let u_of = |r: &ChuteRecord, l: usize| r.layers[l].mux / r.layers[l].mass;
+        let t_time = |r: &ChuteRecord, l: usize| {
+            let s = &r.layers[l];
+            let u = mean_u[l];
+            ((s.mux2 - 2.0 * u * s.mux + u * u * s.mass) + s.muy2 + s.muz2) / (3.0 * s.mass)
+        };
+        let t_own = |r: &ChuteRecord, l: usize| r.own_mean_fluctuation[l] / (3.0 * r.layers[l].mass);
+        let mut rows: Vec<ChuteLayer> = (0..nl)
+            .map(|l| ChuteLayer {
+                z: layers.center(l) - layers.base,
+                solid_fraction: series(&vs_of, l),
+                velocity: series(&u_of, l),
+                temperature: series(&t_time, l),
+                temperature_own_mean: series(&t_own, l),
+            })
+            .collect();
+        // Flow depth: solids volume per area over the bulk solid fraction (fixed point).
+        let solids: f64 =
+            rows.iter().map(|r| r.solid_fraction.value * layers.thickness).filter(|x| x.is_finite()).sum();
+        let mut bulk =
+            rows.iter().map(|r| r.solid_fraction.value).filter(|x| x.is_finite()).fold(0.0, f64::max);
+        let mut depth = solids / bulk;
+        for _ in 0..50 {
+            let sel: Vec<f64> = rows
+                .iter()
+                .filter(|r| r.z >= 0.2 * depth && r.z <= 0.8 * depth)
+                .map(|r| r.solid_fraction.value)
+                .collect();
+            if sel.is_empty() {
+                break;
+            }
+            bulk = sel.iter().sum::<f64>() / sel.len() as f64;
+            depth = solids / bulk;
+        }
+        // Drop the empty layers above the flow.
+        while rows.last().is_some_and(|r| !(r.solid_fraction.value > 0.0 && r.velocity.value.is_finite())) {
+            rows.pop();
+        }
+        let vscale = (g * depth * theta.sin()).sqrt();
+        let tscale = g * d * theta.cos();
+        let surface = rows
+            .iter()
+            .rev()
+            .find(|r| r.z <= depth)
+            .map_or(Estimate::new(f64::NAN, f64::NAN), |r| r.velocity);
+        let slip = rows.first().map_or(Estimate::new(f64::NAN, f64::NAN), |r| r.velocity);
+        let flow_u: Vec<f64> = w.iter().map(|r| r.mean_velocity).collect();
+        let flow_ke: Vec<f64> = w.iter().map(|r| r.kinetic_energy).collect();
+        let cn: Vec<f64> = w.iter().map(|r| r.coordination_number).collect();
+        let est = |x: &[f64]| {
+            let b = block_average(x);
+            Estimate::new(b.mean, b.std_err)
+        };
+        let u_mean = est(&flow_u);
+        let mass: f64 = s
+            .flow_ids
+            .iter()
+            .filter_map(|&id| self.sim.index_of(id))
+            .map(|k| self.sim.particles.mass[k])
+            .sum();
+        let width = c.cell.width * d;
+        let length = c.cell.length * d;
+        let trend = {
+            let t: Vec<f64> = w.iter().map(|r| r.flow_time).collect();
+            crate::measure::linear_fit(&t, &flow_u).0
+        };
+        Ok(ChuteSummary {
+            steady_state_found: outcome == Outcome::Steady,
+            outcome: outcome.as_str(),
+            angle_deg: c.flow.angle_deg,
+            diameter: d,
+            depth,
+            depth_ratio: depth / d,
+            mean_solid_fraction: bulk,
+            slip_velocity: slip,
+            surface_velocity: surface,
+            slip_velocity_hat: Estimate::new(slip.value / vscale, slip.std_err / vscale),
+            surface_velocity_hat: Estimate::new(surface.value / vscale, surface.std_err / vscale),
+            mean_velocity: u_mean,
+            // Mass flow rate per unit width ∫ ρ v_s u dz = (mass per bed area) × the
+            // mass-weighted mean velocity, kg/(m s).
+            mass_flow_rate: Estimate::new(
+                mass * u_mean.value / (length * width),
+                mass * u_mean.std_err / (length * width),
+            ),
+            kinetic_energy: est(&flow_ke),
+            coordination_number: est(&cn),
+            velocity_trend: trend,
+            window_start_time: w.first().map_or(f64::NAN, |r| r.flow_time),
+            window_end_time: w.last().map_or(f64::NAN, |r| r.flow_time),
+            window_records: w.len(),
+            flowing_spheres: s.flow_ids.len(),
+            time_step: self.sim.time_step(),
+            steps: self.sim.step_count(),
+            velocity_scale: vscale,
+            temperature_scale: tscale,
+            layers: rows,
+        })
+    }
+}
+
+/// One layer of the steady profile.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ChuteLayer {
+    /// Height of the layer centre above the top of the base, m.
+    pub z: f64,
+    /// Solid fraction (Eq. 3.11).
+    pub solid_fraction: Estimate,
+    /// Mean x-velocity (Eq. 3.6a), m/s.
+    pub velocity: Estimate,
+    /// Granular temperature about the layer's time-averaged mean (Eq. 3.6), m²/s².
+    pub temperature: Estimate,
+    /// Granular temperature about each sample's own layer mean, m²/s².
+    pub temperature_own_mean: Estimate,
+}
+
+/// The summary of a chute run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ChuteSummary {
+    /// Whether a steady window was measured.
+    pub steady_state_found: bool,
+    /// `steady`, `stopped`, `accelerating` or `unsteady` ([`Outcome`]).
+    pub outcome: &'static str,
+    /// Inclination θ, degrees.
+    pub angle_deg: f64,
+    /// Mean diameter d, m.
+    pub diameter: f64,
+    /// Flow depth H, m (solids volume per area over the bulk solid fraction).
+    pub depth: f64,
+    /// H/d.
+    pub depth_ratio: f64,
+    /// Bulk solid fraction (layers between 0.2 H and 0.8 H).
+    pub mean_solid_fraction: f64,
+    /// Mean velocity of the lowest layer, m/s.
+    pub slip_velocity: Estimate,
+    /// Mean velocity of the highest layer below H, m/s.
+    pub surface_velocity: Estimate,
+    /// Slip velocity / √(g H sin θ) (Eq. 6.22j).
+    pub slip_velocity_hat: Estimate,
+    /// Surface velocity / √(g H sin θ).
+    pub surface_velocity_hat: Estimate,
+    /// Mass-weighted mean velocity of all flowing spheres, m/s.
+    pub mean_velocity: Estimate,
+    /// Mass flow rate per unit width, kg/(m s).
+    pub mass_flow_rate: Estimate,
+    /// Kinetic energy per mass, J/kg.
+    pub kinetic_energy: Estimate,
+    /// Contacts per flowing sphere.
+    pub coordination_number: Estimate,
+    /// Slope of the mean velocity against time over the window, m/s².
+    pub velocity_trend: f64,
+    /// Window start (time since the flow started), s.
+    pub window_start_time: f64,
+    /// Window end, s.
+    pub window_end_time: f64,
+    /// Records in the window.
+    pub window_records: usize,
+    /// Flowing spheres.
+    pub flowing_spheres: usize,
+    /// Δt, s.
+    pub time_step: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// √(g H sin θ), m/s.
+    pub velocity_scale: f64,
+    /// g d cos θ, m²/s².
+    pub temperature_scale: f64,
+    /// The layer profile.
+    pub layers: Vec<ChuteLayer>,
+}

@@ -1,0 +1,138 @@
+//! The inclined chute (thesis Sec. 3.4): a small, fast cell run through every phase.
+
+use granflow_cells::chute::{ChuteCell, ChuteConfig, Outcome};
+
+/// 4 mm beads, 5 d × 3 d box, 120 spheres, short phases (about a second of wall time).
+fn small(angle: f64) -> ChuteConfig {
+    toml::from_str(&format!(
+        r#"
+[cell]
+diameter = 0.004
+length = 5.0
+width = 3.0
+height = 30.0
+particles = 120
+
+[flow]
+angle_deg = {angle}
+
+[procedure]
+growth_stages = 4
+growth_steps = 200
+settle_time = 0.05
+
+[measure]
+sample_every = 10
+record_samples = 20
+min_flow_time = 0.05
+min_average_time = 0.02
+max_flow_time = 0.1
+"#
+    ))
+    .expect("config")
+}
+
+fn run(c: ChuteConfig) -> ChuteCell {
+    let mut cell = ChuteCell::new(c).expect("cell");
+    cell.advance(u64::MAX).expect("run");
+    assert!(cell.is_finished());
+    cell
+}
+
+#[test]
+fn a_small_chute_runs_to_an_end_with_a_finite_profile() {
+    let cell = run(small(30.0));
+    let s = cell.summary().expect("summary");
+    // H × bulk solid fraction is the solids volume per bed area (the definition of H), which
+    // the layers must hold: the spheres' volume over the bed area, up to spheres that left the
+    // layers' reach.
+    let volume: f64 = (0..cell.sim.particles.len())
+        .filter(|&k| cell.sim.is_free(k))
+        .map(|k| 4.0 / 3.0 * std::f64::consts::PI * cell.sim.particles.radius[k].powi(3))
+        .sum();
+    let per_area = volume / (5.0 * 3.0 * 0.004 * 0.004);
+    let held = s.depth * s.mean_solid_fraction;
+    assert!(held <= per_area * (1.0 + 1e-9) && held > 0.95 * per_area, "{held} vs {per_area}");
+    assert!(s.mean_solid_fraction > 0.0 && s.mean_solid_fraction < 0.74, "{}", s.mean_solid_fraction);
+    // A 30° slope on a flat frictional base accelerates the layer within 0.1 s.
+    assert!(s.mean_velocity.value > 0.0, "{:?}", s.mean_velocity);
+    assert!(!s.layers.is_empty());
+    for l in &s.layers {
+        assert!(l.solid_fraction.value.is_finite() && l.velocity.value.is_finite(), "{l:?}");
+        // Temperature about each sample's own mean cannot exceed the one about the time mean.
+        assert!(l.temperature_own_mean.value <= l.temperature.value * (1.0 + 1e-12), "{l:?}");
+    }
+    // Mass flow rate per width = mass per bed area × mean velocity.
+    let area = 5.0 * 3.0 * 0.004 * 0.004;
+    let mass: f64 = cell
+        .sim
+        .particles
+        .mass
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| cell.sim.is_free(*k))
+        .map(|(_, m)| m)
+        .sum();
+    assert!(
+        (s.mass_flow_rate.value - mass / area * s.mean_velocity.value).abs() < 1e-9 * s.mass_flow_rate.value
+    );
+}
+
+#[test]
+fn a_slope_below_the_base_friction_stops_and_says_so() {
+    let mut c = small(5.0);
+    c.measure.min_flow_time = 0.02;
+    c.measure.stopped_velocity = 0.05;
+    let cell = run(c);
+    assert_eq!(cell.outcome(), Some(Outcome::Stopped));
+    let s = cell.summary().expect("summary");
+    assert!(!s.steady_state_found && s.outcome == "stopped");
+}
+
+#[test]
+fn a_checkpointed_run_resumed_equals_one_run_and_threads_do_not_matter() {
+    let one = run(small(30.0));
+    let mut a = ChuteCell::new(small(30.0)).expect("cell");
+    a.advance(3500).expect("part");
+    let bytes = a.to_checkpoint(b"x").expect("save");
+    let (mut b, extra) = ChuteCell::from_checkpoint(&bytes).expect("restore");
+    assert_eq!(extra, b"x");
+    b.advance(u64::MAX).expect("rest");
+    assert_eq!(b.records(), one.records());
+    let two =
+        rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool").install(|| run(small(30.0)));
+    assert_eq!(two.records(), one.records());
+}
+
+#[test]
+fn bad_configs_name_the_key() {
+    let mut c = small(30.0);
+    c.flow.angle_deg = 75.0;
+    let e = ChuteCell::new(c).expect_err("angle").to_string();
+    assert!(e.contains("flow.angle_deg"), "{e}");
+    let mut c = small(30.0);
+    c.cell.particles = 100_000;
+    let e = ChuteCell::new(c).expect_err("too many").to_string();
+    assert!(e.contains("cell.particles") && e.contains("cell.height"), "{e}");
+    let mut c = small(30.0);
+    c.measure.min_average_time = 0.001;
+    let e = ChuteCell::new(c).expect_err("window").to_string();
+    assert!(e.contains("measure.min_average_time") && e.contains("records"), "{e}");
+    let e =
+        toml::from_str::<ChuteConfig>("[cell]\ndiameter = 0.004\nparticles = 10\n[flow]\nangel_deg = 3\n")
+            .expect_err("unknown key")
+            .to_string();
+    assert!(e.contains("angel_deg"), "{e}");
+}
+
+#[test]
+fn the_shipped_chute_configs_build() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dem/chute");
+    for entry in std::fs::read_dir(dir).expect("examples") {
+        let p = entry.expect("entry").path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            let c: ChuteConfig = toml::from_str(&std::fs::read_to_string(&p).expect("read")).expect("parse");
+            ChuteCell::new(c).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        }
+    }
+}
