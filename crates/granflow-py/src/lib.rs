@@ -10,7 +10,8 @@
 //!   columns.
 //! - `PlaneShear`: the plane-shear cell of thesis Sec. 3.2 (the schema of `granflow dem
 //!   plane-shear`), advanced in chunks with the GIL released so that Python can report progress,
-//!   with checkpoints that the command-line tool can resume and the other way round.
+//!   with checkpoints that the command-line tool can resume and the other way round; `Chute`,
+//!   the inclined chute of thesis Sec. 3.4, the same way.
 //!
 //! Configs cross the boundary as JSON text (a dict) or TOML text (a file), read by
 //! `granflow-config` into the library schema; structured results cross as JSON text that the
@@ -550,6 +551,94 @@ impl PlaneShear {
     }
 }
 
+/// The inclined chute of thesis Sec. 3.4 on its own worker pool.
+#[pyclass(module = "granflow._granflow")]
+struct Chute {
+    cell: granflow_cells::chute::ChuteCell,
+    pool: rayon::ThreadPool,
+}
+
+#[pymethods]
+impl Chute {
+    /// Builds the chute from a config (`format` `"toml"` or `"json"`, `sets` overrides) on
+    /// `threads` workers, the GIL released during the set-up.
+    #[new]
+    fn new(py: Python<'_>, text: &str, format: &str, source: &str, sets: Vec<String>, threads: usize) -> PyResult<Self> {
+        let config: granflow_cells::chute::ChuteConfig = read_schema(text, format, source, &sets)?;
+        config.validate().map_err(|e| value_error(format!("{source}: {e}")))?;
+        let pool = pool(threads)?;
+        let cell = py.detach(|| pool.install(|| granflow_cells::chute::ChuteCell::new(config))).map_err(dem_error)?;
+        Ok(Chute { cell, pool })
+    }
+
+    /// Restores a chute from a checkpoint written by `save_checkpoint` or `granflow dem chute`.
+    #[staticmethod]
+    fn from_checkpoint(path: PathBuf, threads: usize) -> PyResult<Self> {
+        let bytes = std::fs::read(&path)
+            .map_err(|e| PyRuntimeError::new_err(format!("reading {}: {e}", path.display())))?;
+        let (cell, _) = granflow_cells::chute::ChuteCell::from_checkpoint(&bytes)
+            .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))?;
+        Ok(Chute { cell, pool: pool(threads)? })
+    }
+
+    /// Writes a checkpoint atomically.
+    fn save_checkpoint(&self, path: PathBuf) -> PyResult<()> {
+        let bytes = self.cell.to_checkpoint(&[]).map_err(dem_error)?;
+        let tmp = path.with_extension("tmp-python");
+        std::fs::write(&tmp, &bytes)
+            .and_then(|()| std::fs::rename(&tmp, &path))
+            .map_err(|e| PyRuntimeError::new_err(format!("writing {}: {e}", path.display())))
+    }
+
+    /// Advances at most `max_steps` steps with the GIL released.
+    fn advance(&mut self, py: Python<'_>, max_steps: u64) -> PyResult<()> {
+        let (cell, pool) = (&mut self.cell, &self.pool);
+        py.detach(|| pool.install(|| cell.advance(max_steps))).map_err(dem_error)
+    }
+
+    /// Whether the run has ended (steady, stopped, or out of time).
+    #[getter]
+    fn finished(&self) -> bool {
+        self.cell.is_finished()
+    }
+
+    /// (phase name, step, estimated total steps, flow time in s or −1 before the flow).
+    fn progress(&self) -> (&'static str, u64, u64, f64) {
+        let p = self.cell.progress();
+        (p.phase.name(), p.step, p.estimated_total_steps, p.shear_time)
+    }
+
+    /// The summary as JSON text (`ChuteSummary`: averaged values as {value, std_err}, and the
+    /// layer profile); a ValueError before the run has ended.
+    fn summary_json(&self) -> PyResult<String> {
+        if !self.cell.is_finished() {
+            return Err(value_error("the run has not finished: call advance until finished"));
+        }
+        to_json(&self.cell.summary().map_err(dem_error)?)
+    }
+
+    /// The records: float arrays `time`, `flow_time`, `mean_velocity`, `kinetic_energy`,
+    /// `coordination_number` and `phase` (list of str).
+    fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let recs = self.cell.records();
+        let d = PyDict::new(py);
+        type Rec = granflow_cells::chute::ChuteRecord;
+        let fields: [(&str, fn(&Rec) -> f64); 5] = [
+            ("time", |r| r.time),
+            ("flow_time", |r| r.flow_time),
+            ("mean_velocity", |r| r.mean_velocity),
+            ("kinetic_energy", |r| r.kinetic_energy),
+            ("coordination_number", |r| r.coordination_number),
+        ];
+        for (name, f) in fields {
+            d.set_item(name, PyArray1::from_vec(py, recs.iter().map(f).collect()))?;
+        }
+        let phases: Vec<&str> = recs.iter().map(|r| r.phase.name()).collect();
+        d.set_item("phase", phases)?;
+        Ok(d)
+    }
+}
+
 /// The names of the parameter presets.
 #[pyfunction]
 fn presets() -> Vec<&'static str> {
@@ -567,6 +656,7 @@ fn version() -> &'static str {
 fn _granflow(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()?;
     m.add_class::<PlaneShear>()?;
+    m.add_class::<Chute>()?;
     m.add_function(wrap_pyfunction!(incline, m)?)?;
     m.add_function(wrap_pyfunction!(presets, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;

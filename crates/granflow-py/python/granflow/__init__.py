@@ -31,6 +31,9 @@ __all__ = [
     "InclineResult",
     "PlaneShearResult",
     "PlaneShearCell",
+    "ChuteCell",
+    "ChuteResult",
+    "chute",
     "framework",
     "incline",
     "plane_shear",
@@ -445,6 +448,47 @@ def plane_shear(
         cell = PlaneShearCell.from_checkpoint(os.fspath(checkpoint), threads)
     else:
         cell = PlaneShearCell(text, fmt, source, _assignments(set), threads)
+    wall = _run_cell(cell, progress, checkpoint, checkpoint_every, chunk_steps)
+    summary = json.loads(cell.summary_json())
+    summary["wall_seconds"] = wall
+    summary["threads"] = threads
+    ts = dict(cell.timeseries())
+    ts["phase"] = np.asarray(ts["phase"], dtype=object)
+    return PlaneShearResult(summary=summary, timeseries=ts, profiles=dict(cell.profiles()))
+
+
+#: The native inclined chute, for stepping by hand (the same methods as :data:`PlaneShearCell`).
+ChuteCell = _granflow.Chute
+
+
+@dataclasses.dataclass
+class ChuteResult:
+    """The result of :func:`chute`.
+
+    Attributes
+    ----------
+    summary : dict
+        The keys of ``summary.json`` of ``granflow dem chute`` (``steady_state_found``,
+        ``outcome``, ``depth_ratio``, ``slip_velocity_hat`` with ``slip_velocity_hat_err``, …).
+    profile : dict
+        Arrays of ``profile.csv``'s columns: ``Z``, ``v_s``, ``u_hat``, ``T_hat``, ``T_own_hat``
+        (each with ``_err``; Eq. 6.22j, so that they can be set beside :func:`incline`), ``z_m``,
+        ``u_m_per_s``, ``T_m2_per_s2``.
+    timeseries : dict
+        The records (``time``, ``flow_time``, ``mean_velocity``, ``kinetic_energy``, …).
+    """
+
+    summary: Dict[str, Any]
+    profile: Dict[str, Any]
+    timeseries: Dict[str, Any]
+
+    def profile_frame(self) -> Any:
+        """The profile as a pandas DataFrame (needs pandas)."""
+        return _frame(self.profile)
+
+
+def _run_cell(cell: Any, progress: bool, checkpoint: Any, checkpoint_every: int, chunk_steps: int) -> float:
+    """Advances a native cell to its end with a progress bar and checkpoints; returns seconds."""
     import time
 
     start = time.perf_counter()
@@ -454,11 +498,11 @@ def plane_shear(
     try:
         while not cell.finished:
             cell.advance(chunk_steps)
-            phase, step, total, shear_time = cell.progress()
+            phase, step, total, t = cell.progress()
             if bar is not None:
                 bar.total = total
                 bar.n = step
-                bar.set_description(phase if shear_time < 0 else f"{phase} {shear_time:.3f} s")
+                bar.set_description(phase if t < 0 else f"{phase} {t:.3f} s")
                 bar.refresh()
             if checkpoint is not None and checkpoint_every and step - last_checkpoint >= checkpoint_every:
                 cell.save_checkpoint(os.fspath(checkpoint))
@@ -468,9 +512,71 @@ def plane_shear(
             bar.close()
     if checkpoint is not None:
         cell.save_checkpoint(os.fspath(checkpoint))
-    summary = json.loads(cell.summary_json())
-    summary["wall_seconds"] = time.perf_counter() - start
+    return time.perf_counter() - start
+
+
+def chute(
+    config: ConfigLike,
+    *,
+    set: Optional[Mapping[str, Any]] = None,
+    threads: int = 1,
+    progress: bool = True,
+    checkpoint: Optional[Union[str, "os.PathLike[str]"]] = None,
+    resume: bool = False,
+    checkpoint_every: int = 100_000,
+    chunk_steps: int = 2_000,
+) -> ChuteResult:
+    """The inclined chute of thesis Sec. 3.4 to a steady flow, as ``granflow dem chute``.
+
+    The run ends at a measured steady state, when the flow stops, or at
+    ``measure.max_flow_time`` (then ``summary["steady_state_found"]`` is False and
+    ``summary["outcome"]`` says ``accelerating`` or ``unsteady``). Parameters as for
+    :func:`plane_shear`; the config is a chute TOML (``examples/dem/chute/table-6.5.toml``) or a
+    dict of its tables.
+    """
+    if chunk_steps < 1 or checkpoint_every < 0:
+        raise ValueError("chunk_steps must be ≥ 1 and checkpoint_every ≥ 0")
+    text, fmt, source = _config(config)
+    if resume and checkpoint is not None and os.path.exists(checkpoint):
+        cell = ChuteCell.from_checkpoint(os.fspath(checkpoint), threads)
+    else:
+        cell = ChuteCell(text, fmt, source, _assignments(set), threads)
+    wall = _run_cell(cell, progress, checkpoint, checkpoint_every, chunk_steps)
+    raw = json.loads(cell.summary_json())
+    layers = raw.pop("layers")
+    summary: Dict[str, Any] = {}
+    for key, value in raw.items():
+        if isinstance(value, dict) and _set_keys(value) == {"value", "std_err"}:
+            summary[key] = value["value"]
+            summary[f"{key}_err"] = value["std_err"]
+        else:
+            summary[key] = value
+    summary["wall_seconds"] = wall
     summary["threads"] = threads
-    ts = dict(cell.timeseries())
-    ts["phase"] = np.asarray(ts["phase"], dtype=object)
-    return PlaneShearResult(summary=summary, timeseries=ts, profiles=dict(cell.profiles()))
+    vs, ts, depth = raw["velocity_scale"], raw["temperature_scale"], raw["depth"]
+
+    def col(name: str, part: str, scale: float = 1.0) -> np.ndarray:
+        return np.array([(layer[name][part] if layer[name][part] is not None else np.nan) / scale for layer in layers])
+
+    profile = {
+        "Z": np.array([layer["z"] / depth for layer in layers]),
+        "v_s": col("solid_fraction", "value"),
+        "v_s_err": col("solid_fraction", "std_err"),
+        "u_hat": col("velocity", "value", vs),
+        "u_hat_err": col("velocity", "std_err", vs),
+        "T_hat": col("temperature", "value", ts),
+        "T_hat_err": col("temperature", "std_err", ts),
+        "T_own_hat": col("temperature_own_mean", "value", ts),
+        "T_own_hat_err": col("temperature_own_mean", "std_err", ts),
+        "z_m": np.array([layer["z"] for layer in layers]),
+        "u_m_per_s": col("velocity", "value"),
+        "T_m2_per_s2": col("temperature", "value"),
+    }
+    ts_cols = dict(cell.timeseries())
+    ts_cols["phase"] = np.asarray(ts_cols["phase"], dtype=object)
+    return ChuteResult(summary=summary, profile=profile, timeseries=ts_cols)
+
+
+def _set_keys(d: Mapping[str, Any]) -> "set[str]":
+    """The keys of a dict as a set (the builtin ``set`` is shadowed by keyword arguments above)."""
+    return {str(k) for k in d}
