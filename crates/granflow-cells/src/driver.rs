@@ -48,6 +48,27 @@ impl Phase {
     }
 }
 
+/// Sets a cell's time step from its `[procedure]` keys: an explicit `procedure.time_step`
+/// (checked against the critical step unless `allow_large_time_step`,
+/// [`granflow_dem::Simulation::set_explicit_time_step`]) or `procedure.safety_factor` times the
+/// critical step.
+pub fn set_procedure_time_step(
+    sim: &mut granflow_dem::Simulation,
+    time_step: Option<f64>,
+    allow_large_time_step: bool,
+    safety_factor: f64,
+) -> Result<(), DemError> {
+    match time_step {
+        Some(dt) => sim.set_explicit_time_step(
+            dt,
+            allow_large_time_step,
+            "procedure.time_step",
+            "procedure.safety_factor",
+        ),
+        None => sim.set_time_step_from_safety_factor(safety_factor).map(|_| ()),
+    }
+}
+
 /// Where a run stands.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Progress {

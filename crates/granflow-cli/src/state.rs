@@ -4,6 +4,8 @@
 use anyhow::{Context, bail};
 use granflow_rheology::ModelKind;
 
+use granflow_rheology::record::StateJson;
+
 use crate::rheology_args::{ModelArgs, StateRecord, parse_model, positive};
 
 /// Flags of `granflow state`.
@@ -85,17 +87,6 @@ pub fn evaluate(args: &Args) -> anyhow::Result<String> {
         return serde_json::to_string(&json).context("serialising the state");
     }
     Ok(table(&rec, &p.preset, &set.source, rho, d))
-}
-
-/// The JSON object of `granflow state --json`: the record's keys, then the inputs.
-#[derive(serde::Serialize)]
-struct StateJson<'a> {
-    #[serde(flatten)]
-    record: &'a StateRecord,
-    preset: &'a str,
-    source: &'a str,
-    density: f64,
-    diameter: f64,
 }
 
 /// A number with 7 significant digits, in plain notation between 10⁻³ and 10⁶.

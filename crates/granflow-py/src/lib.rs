@@ -23,6 +23,7 @@ use std::path::PathBuf;
 use granflow_cells::plane_shear::{Observables, PlaneShearCell, PlaneShearConfig};
 use granflow_incline::{GuessProfile, InclineConfig, InclineSummary};
 use granflow_rheology::patch::patched_preset;
+use granflow_rheology::record::StateJson;
 use granflow_rheology::relevance::Avalanche;
 use granflow_rheology::{
     ModelKind, ParameterPatch, Rheology, StateRecord, inertial_number, inverse_savage_number,
@@ -76,17 +77,6 @@ struct Model {
     kind: ModelKind,
     preset: String,
     source: String,
-    density: f64,
-    diameter: f64,
-}
-
-/// The same keys as `granflow state --json`: the record, then the inputs.
-#[derive(serde::Serialize)]
-struct StateJson<'a> {
-    #[serde(flatten)]
-    record: &'a StateRecord,
-    preset: &'a str,
-    source: &'a str,
     density: f64,
     diameter: f64,
 }
@@ -442,75 +432,90 @@ fn dem_error(e: granflow_dem::DemError) -> PyErr {
     }
 }
 
-#[pymethods]
-impl PlaneShear {
-    /// Builds the cell from a config (`format` `"toml"` or `"json"`, `source` its name, `sets`
-    /// `KEY=VALUE` overrides) on `threads` worker threads (0 = all cores; results do not depend
-    /// on it), with the GIL released during the set-up.
-    #[new]
-    fn new(
-        py: Python<'_>,
-        text: &str,
-        format: &str,
-        source: &str,
-        sets: Vec<String>,
-        threads: usize,
-    ) -> PyResult<Self> {
-        let config: PlaneShearConfig = read_schema(text, format, source, &sets)?;
-        config.validate().map_err(|e| value_error(format!("{source}: {e}")))?;
-        let pool = pool(threads)?;
-        let cell = py.detach(|| pool.install(|| PlaneShearCell::new(config))).map_err(dem_error)?;
-        Ok(PlaneShear { cell, pool })
-    }
+/// The inclined chute of thesis Sec. 3.4 on its own worker pool.
+#[pyclass(module = "granflow._granflow")]
+struct Chute {
+    cell: granflow_cells::chute::ChuteCell,
+    pool: rayon::ThreadPool,
+}
 
-    /// Restores a cell from a checkpoint file written by `save_checkpoint` or by `granflow dem
-    /// plane-shear` (its caller data is ignored).
-    #[staticmethod]
-    fn from_checkpoint(path: PathBuf, threads: usize) -> PyResult<Self> {
-        let bytes = std::fs::read(&path)
-            .map_err(|e| PyRuntimeError::new_err(format!("reading {}: {e}", path.display())))?;
-        let (cell, _) = PlaneShearCell::from_checkpoint(&bytes)
-            .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))?;
-        Ok(PlaneShear { cell, pool: pool(threads)? })
-    }
+/// The methods both DEM cells share (build from a config, checkpoints, stepping with the GIL
+/// released, progress, summary), with each cell's own methods appended.
+macro_rules! cell_class {
+    ($class:ident, $cell:ty, $config:ty, $what:literal, { $($extra:tt)* }) => {
+        #[pymethods]
+        impl $class {
+            #[doc = concat!("Builds ", $what, " from a config (`format` `\"toml\"` or `\"json\"`, `source` its name, `sets` `KEY=VALUE` overrides) on `threads` worker threads (0 = all cores; results do not depend on it), with the GIL released during the set-up.")]
+            #[new]
+            fn new(
+                py: Python<'_>,
+                text: &str,
+                format: &str,
+                source: &str,
+                sets: Vec<String>,
+                threads: usize,
+            ) -> PyResult<Self> {
+                let config: $config = read_schema(text, format, source, &sets)?;
+                config.validate().map_err(|e| value_error(format!("{source}: {e}")))?;
+                let pool = pool(threads)?;
+                let cell = py.detach(|| pool.install(|| <$cell>::new(config))).map_err(dem_error)?;
+                Ok($class { cell, pool })
+            }
 
-    /// Writes a checkpoint (atomically: a temporary file renamed into place).
-    fn save_checkpoint(&self, path: PathBuf) -> PyResult<()> {
-        let bytes = self.cell.to_checkpoint(&[]).map_err(dem_error)?;
-        let tmp = path.with_extension("tmp-python");
-        std::fs::write(&tmp, &bytes)
-            .and_then(|()| std::fs::rename(&tmp, &path))
-            .map_err(|e| PyRuntimeError::new_err(format!("writing {}: {e}", path.display())))
-    }
+            /// Restores a cell from a checkpoint file written by `save_checkpoint` or by the
+            /// command-line tool (its caller data is ignored).
+            #[staticmethod]
+            fn from_checkpoint(path: PathBuf, threads: usize) -> PyResult<Self> {
+                let bytes = std::fs::read(&path)
+                    .map_err(|e| PyRuntimeError::new_err(format!("reading {}: {e}", path.display())))?;
+                let (cell, _) = <$cell>::from_checkpoint(&bytes)
+                    .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))?;
+                Ok($class { cell, pool: pool(threads)? })
+            }
 
-    /// Advances at most `max_steps` steps with the GIL released (fewer at a phase change or at
-    /// the end).
-    fn advance(&mut self, py: Python<'_>, max_steps: u64) -> PyResult<()> {
-        let (cell, pool) = (&mut self.cell, &self.pool);
-        py.detach(|| pool.install(|| cell.advance(max_steps))).map_err(dem_error)
-    }
+            /// Writes a checkpoint (atomically: a temporary file renamed into place).
+            fn save_checkpoint(&self, path: PathBuf) -> PyResult<()> {
+                let bytes = self.cell.to_checkpoint(&[]).map_err(dem_error)?;
+                let tmp = path.with_extension("tmp-python");
+                std::fs::write(&tmp, &bytes)
+                    .and_then(|()| std::fs::rename(&tmp, &path))
+                    .map_err(|e| PyRuntimeError::new_err(format!("writing {}: {e}", path.display())))
+            }
 
-    /// Whether the steady state has been measured (or the longest shearing time reached).
-    #[getter]
-    fn finished(&self) -> bool {
-        self.cell.is_finished()
-    }
+            /// Advances at most `max_steps` steps with the GIL released (fewer at the end).
+            fn advance(&mut self, py: Python<'_>, max_steps: u64) -> PyResult<()> {
+                let (cell, pool) = (&mut self.cell, &self.pool);
+                py.detach(|| pool.install(|| cell.advance(max_steps))).map_err(dem_error)
+            }
 
-    /// (phase name, step, estimated total steps, shear time in s or −1 before shearing).
-    fn progress(&self) -> (&'static str, u64, u64, f64) {
-        let p = self.cell.progress();
-        (p.phase.name(), p.step, p.estimated_total_steps, p.shear_time)
-    }
+            /// Whether the run has ended.
+            #[getter]
+            fn finished(&self) -> bool {
+                self.cell.is_finished()
+            }
 
-    /// The summary (JSON text of the same struct as `summary.json`, without wall times); a
-    /// ValueError before the run has finished.
-    fn summary_json(&self) -> PyResult<String> {
-        if !self.cell.is_finished() {
-            return Err(value_error("the run has not finished: call advance until finished"));
+            /// (phase name, step, estimated total steps, time since shearing or flowing began,
+            /// in s, or −1 before).
+            fn progress(&self) -> (&'static str, u64, u64, f64) {
+                let p = self.cell.progress();
+                (p.phase.name(), p.step, p.estimated_total_steps, p.shear_time)
+            }
+
+            /// The summary as JSON text (the library's summary struct); a ValueError before
+            /// the run has ended.
+            fn summary_json(&self) -> PyResult<String> {
+                if !self.cell.is_finished() {
+                    return Err(value_error("the run has not finished: call advance until finished"));
+                }
+                to_json(&self.cell.summary().map_err(dem_error)?)
+            }
+
+            $($extra)*
         }
-        to_json(&self.cell.summary().map_err(dem_error)?)
-    }
+    };
+}
 
+cell_class!(PlaneShear, PlaneShearCell, PlaneShearConfig, "the plane-shear cell", {
     /// The time series (the columns of `timeseries.csv`): float arrays and `phase` (list of str).
     fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let recs = self.cell.records();
@@ -549,95 +554,36 @@ impl PlaneShear {
         d.set_item("central", PyArray1::from_vec(py, flags))?;
         Ok(d)
     }
-}
+});
 
-/// The inclined chute of thesis Sec. 3.4 on its own worker pool.
-#[pyclass(module = "granflow._granflow")]
-struct Chute {
-    cell: granflow_cells::chute::ChuteCell,
-    pool: rayon::ThreadPool,
-}
-
-#[pymethods]
-impl Chute {
-    /// Builds the chute from a config (`format` `"toml"` or `"json"`, `sets` overrides) on
-    /// `threads` workers, the GIL released during the set-up.
-    #[new]
-    fn new(py: Python<'_>, text: &str, format: &str, source: &str, sets: Vec<String>, threads: usize) -> PyResult<Self> {
-        let config: granflow_cells::chute::ChuteConfig = read_schema(text, format, source, &sets)?;
-        config.validate().map_err(|e| value_error(format!("{source}: {e}")))?;
-        let pool = pool(threads)?;
-        let cell = py.detach(|| pool.install(|| granflow_cells::chute::ChuteCell::new(config))).map_err(dem_error)?;
-        Ok(Chute { cell, pool })
-    }
-
-    /// Restores a chute from a checkpoint written by `save_checkpoint` or `granflow dem chute`.
-    #[staticmethod]
-    fn from_checkpoint(path: PathBuf, threads: usize) -> PyResult<Self> {
-        let bytes = std::fs::read(&path)
-            .map_err(|e| PyRuntimeError::new_err(format!("reading {}: {e}", path.display())))?;
-        let (cell, _) = granflow_cells::chute::ChuteCell::from_checkpoint(&bytes)
-            .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", path.display())))?;
-        Ok(Chute { cell, pool: pool(threads)? })
-    }
-
-    /// Writes a checkpoint atomically.
-    fn save_checkpoint(&self, path: PathBuf) -> PyResult<()> {
-        let bytes = self.cell.to_checkpoint(&[]).map_err(dem_error)?;
-        let tmp = path.with_extension("tmp-python");
-        std::fs::write(&tmp, &bytes)
-            .and_then(|()| std::fs::rename(&tmp, &path))
-            .map_err(|e| PyRuntimeError::new_err(format!("writing {}: {e}", path.display())))
-    }
-
-    /// Advances at most `max_steps` steps with the GIL released.
-    fn advance(&mut self, py: Python<'_>, max_steps: u64) -> PyResult<()> {
-        let (cell, pool) = (&mut self.cell, &self.pool);
-        py.detach(|| pool.install(|| cell.advance(max_steps))).map_err(dem_error)
-    }
-
-    /// Whether the run has ended (steady, stopped, or out of time).
-    #[getter]
-    fn finished(&self) -> bool {
-        self.cell.is_finished()
-    }
-
-    /// (phase name, step, estimated total steps, flow time in s or −1 before the flow).
-    fn progress(&self) -> (&'static str, u64, u64, f64) {
-        let p = self.cell.progress();
-        (p.phase.name(), p.step, p.estimated_total_steps, p.shear_time)
-    }
-
-    /// The summary as JSON text (`ChuteSummary`: averaged values as {value, std_err}, and the
-    /// layer profile); a ValueError before the run has ended.
-    fn summary_json(&self) -> PyResult<String> {
-        if !self.cell.is_finished() {
-            return Err(value_error("the run has not finished: call advance until finished"));
+cell_class!(
+    Chute,
+    granflow_cells::chute::ChuteCell,
+    granflow_cells::chute::ChuteConfig,
+    "the inclined chute",
+    {
+        /// The records: float arrays `time`, `flow_time`, `mean_velocity`, `kinetic_energy`,
+        /// `coordination_number` and `phase` (list of str).
+        fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            let recs = self.cell.records();
+            let d = PyDict::new(py);
+            type Column = (&'static str, fn(&granflow_cells::chute::ChuteRecord) -> f64);
+            let fields: [Column; 5] = [
+                ("time", |r| r.time),
+                ("flow_time", |r| r.flow_time),
+                ("mean_velocity", |r| r.mean_velocity),
+                ("kinetic_energy", |r| r.kinetic_energy),
+                ("coordination_number", |r| r.coordination_number),
+            ];
+            for (name, f) in fields {
+                d.set_item(name, PyArray1::from_vec(py, recs.iter().map(f).collect()))?;
+            }
+            let phases: Vec<&str> = recs.iter().map(|r| r.phase.name()).collect();
+            d.set_item("phase", phases)?;
+            Ok(d)
         }
-        to_json(&self.cell.summary().map_err(dem_error)?)
     }
-
-    /// The records: float arrays `time`, `flow_time`, `mean_velocity`, `kinetic_energy`,
-    /// `coordination_number` and `phase` (list of str).
-    fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let recs = self.cell.records();
-        let d = PyDict::new(py);
-        type Rec = granflow_cells::chute::ChuteRecord;
-        let fields: [(&str, fn(&Rec) -> f64); 5] = [
-            ("time", |r| r.time),
-            ("flow_time", |r| r.flow_time),
-            ("mean_velocity", |r| r.mean_velocity),
-            ("kinetic_energy", |r| r.kinetic_energy),
-            ("coordination_number", |r| r.coordination_number),
-        ];
-        for (name, f) in fields {
-            d.set_item(name, PyArray1::from_vec(py, recs.iter().map(f).collect()))?;
-        }
-        let phases: Vec<&str> = recs.iter().map(|r| r.phase.name()).collect();
-        d.set_item("phase", phases)?;
-        Ok(d)
-    }
-}
+);
 
 /// The names of the parameter presets.
 #[pyfunction]

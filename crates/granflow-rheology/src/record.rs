@@ -164,3 +164,20 @@ impl StateRecord {
         self.sigma_z.is_some()
     }
 }
+
+/// The JSON object of one state as `granflow state --json` prints it (and the Python package's
+/// `Model.state` returns): the record's keys, then the inputs.
+#[derive(Serialize)]
+pub struct StateJson<'a> {
+    /// The state.
+    #[serde(flatten)]
+    pub record: &'a StateRecord,
+    /// Preset name.
+    pub preset: &'a str,
+    /// Where the preset's numbers come from.
+    pub source: &'a str,
+    /// Particle density ρ, kg/m³.
+    pub density: f64,
+    /// Particle diameter d, m.
+    pub diameter: f64,
+}

@@ -252,17 +252,12 @@ impl ChuteCell {
                 (0..sim.particles.len()).map(|k| sim.particles.mass[k]).fold(f64::INFINITY, f64::min);
             h.validate_damping(lightest)?;
         }
-        match config.procedure.time_step {
-            Some(dt) => sim.set_explicit_time_step(
-                dt,
-                config.procedure.allow_large_time_step,
-                "procedure.time_step",
-                "procedure.safety_factor",
-            )?,
-            None => {
-                sim.set_time_step_from_safety_factor(config.procedure.safety_factor)?;
-            }
-        }
+        crate::driver::set_procedure_time_step(
+            &mut sim,
+            config.procedure.time_step,
+            config.procedure.allow_large_time_step,
+            config.procedure.safety_factor,
+        )?;
         let dt = sim.time_step();
         let settle_steps = (config.procedure.settle_time / dt).ceil() as u64;
         let record_steps = config.measure.sample_every * config.measure.record_samples;

@@ -76,17 +76,12 @@ impl PlaneShearCell {
             flow_ids.push(sim.particles.id[k]);
             full_radius.push(2.0 * p.radius);
         }
-        match config.procedure.time_step {
-            Some(dt) => sim.set_explicit_time_step(
-                dt,
-                config.procedure.allow_large_time_step,
-                "procedure.time_step",
-                "procedure.safety_factor",
-            )?,
-            None => {
-                sim.set_time_step_from_safety_factor(config.procedure.safety_factor)?;
-            }
-        }
+        crate::driver::set_procedure_time_step(
+            &mut sim,
+            config.procedure.time_step,
+            config.procedure.allow_large_time_step,
+            config.procedure.safety_factor,
+        )?;
         // Every loop over time has an end the config cannot remove: the averaging window must
         // hold enough records for the block-averaged errors, and the run a bounded number of
         // steps (a huge sample_every or a tiny time step would otherwise run for ever).
