@@ -14,7 +14,8 @@
 //!    `measure.sample_every` steps (Sec. 3.4.3: every 10 steps); after `measure.min_flow_time`
 //!    the run ends at the first window of at least `measure.min_average_time` over which the
 //!    mean velocity and the kinetic energy per mass pass the drift test
-//!    ([`crate::steady::DriftTest`]); a flow that stops (mean velocity below
+//!    ([`crate::steady::DriftTest`]), and so do that window and the one of the same length
+//!    before it together (a slow approach can look flat within one window); a flow that stops (mean velocity below
 //!    `measure.stopped_velocity` √(g d)) ends at once; at `measure.max_flow_time` without a
 //!    steady window the run ends and the summary reports the trend.
 //!
@@ -550,9 +551,18 @@ impl ChuteCell {
             let u: Vec<f64> = flow.iter().map(|r| r.mean_velocity).collect();
             let ke: Vec<f64> = flow.iter().map(|r| r.kinetic_energy).collect();
             let stride = (min_window / 8).max(1);
+            // A flow approaching its steady state slowly (exponentially, over several seconds)
+            // can look flat within one window: the window must also agree with the window of
+            // the same length before it (the drift test over both together).
             if let Some(start) = steady_start(&[&u, &ke], first, stride, min_window, &m.drift) {
-                self.finish(Outcome::Steady, Some(s.first_flow_record + start));
-                return;
+                let len = u.len() - start;
+                let looked_back = start >= first + len
+                    && m.drift.is_steady(&u[start - len..])
+                    && m.drift.is_steady(&ke[start - len..]);
+                if looked_back {
+                    self.finish(Outcome::Steady, Some(s.first_flow_record + start));
+                    return;
+                }
             }
         }
         if last >= s.config.max_flow_time() {
