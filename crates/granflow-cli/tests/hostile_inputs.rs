@@ -508,3 +508,24 @@ fn a_plane_shear_time_step_above_the_critical_one_and_absurd_materials_are_refus
     ]);
     assert!(err.contains("materials[0].youngs_modulus"), "{err}");
 }
+
+#[test]
+fn the_chute_refuses_absurd_numbers_naming_the_key() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let ex = example("chute/table-6.5.toml");
+    for (i, (set, key)) in [
+        ("flow.angle_deg=1e308", "flow.angle_deg"),
+        ("cell.particles=4294967296", "cell.particles"),
+        ("cell.height=1e308", "cell.height"),
+        ("measure.max_flow_time=1e308", "measure.max_flow_time"),
+        ("procedure.time_step=1e-3", "procedure.time_step"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = d.path().join(format!("o{i}")).display().to_string();
+        let err = refused(&["dem", "chute", &ex, "--out", &out, "--quiet", "--set", set]);
+        assert!(err.contains(key), "{set}: {err}");
+        assert!(!Path::new(&out).join("summary.json").exists());
+    }
+}
