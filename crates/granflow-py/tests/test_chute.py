@@ -44,7 +44,8 @@ def test_summary_and_profile_equal_the_cli(cli, tmp_path):
             assert r.summary[k] == v, k
     rows = list(csv.DictReader(open(tmp_path / "out" / "profile.csv")))
     assert len(rows) == len(r.profile["Z"])
-    for col in ("Z", "v_s", "u_hat", "T_hat", "T_own_hat", "u_hat_err"):
+    assert set(rows[0]) == set(r.profile)
+    for col in rows[0]:
         for row, x in zip(rows, r.profile[col]):
             assert (row[col] == "" and math.isnan(x)) or float(row[col]) == x, col
 

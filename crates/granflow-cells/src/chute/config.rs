@@ -18,8 +18,9 @@ pub const MAX_HEIGHT_OVER_D: f64 = 1e4;
 pub const MAX_PARTICLES: usize = 10_000_000;
 /// Most steps of one chute run (all phases).
 pub const MAX_STEPS: u64 = 10_000_000_000;
-/// Fewest records the averaging window must hold.
-pub const MIN_WINDOW_RECORDS: usize = 8;
+/// Fewest records the shortest averaging window must hold (the drift test compares two halves
+/// of at least [`crate::steady::MIN_BLOCKS`] records each).
+pub const MIN_WINDOW_RECORDS: usize = 2 * crate::steady::MIN_BLOCKS;
 
 /// The whole config.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -94,9 +95,9 @@ pub enum BaseKind {
     /// "flat-frictional" base of thesis Tables 6.5–6.6).
     #[default]
     Flat,
-    /// A random monolayer of fixed spheres of diameter `base.diameter`·d, placed by random
+    /// A random monolayer of fixed spheres of radius r_b = `base.diameter`·d/2, placed by random
     /// sequential addition to near jamming coverage in the plane, with centres at random heights
-    /// in [0, `base.roughness`·d] (a bumpy base in the manner of Silbert et al. 2001).
+    /// r_b + [0, `base.roughness`·d] (a bumpy base in the manner of Silbert et al. 2001).
     Bumpy,
 }
 

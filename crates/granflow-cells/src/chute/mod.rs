@@ -11,13 +11,14 @@
 //!    by periodic boundaries; here the box is periodic from the start and gravity is vertical
 //!    until the flow starts, which gives the same settled packing at rest without walls.
 //! 3. **Flowing**: gravity tilted; records of `measure.record_samples` samples every
-//!    `measure.sample_every` steps (Sec. 3.4.3: every 10 steps); after `measure.min_flow_time`
-//!    the run ends at the first window of at least `measure.min_average_time` over which the
-//!    mean velocity and the kinetic energy per mass pass the drift test
-//!    ([`crate::steady::DriftTest`]), and so do that window and the one of the same length
-//!    before it together (a slow approach can look flat within one window); a flow that stops (mean velocity below
-//!    `measure.stopped_velocity` √(g d)) ends at once; at `measure.max_flow_time` without a
-//!    steady window the run ends and the summary reports the trend.
+//!    `measure.sample_every` steps (Sec. 3.4.3: every 10 steps). After `measure.min_flow_time`
+//!    the run ends when the last L records (L covering `measure.min_average_time`, at least 16)
+//!    pass the drift test on the mean velocity and the kinetic energy per mass
+//!    ([`crate::steady::DriftTest`]) and so do the last 2L together (a slow approach can look
+//!    flat within one window); the 2L records are averaged. A flow that has stopped (mean
+//!    velocity below `measure.stopped_velocity` √(g d) after `measure.min_flow_time`) ends then;
+//!    at `measure.max_flow_time` without a steady window the run ends and the summary reports
+//!    the trend.
 //!
 //! # Measurements (Sec. 3.4.3)
 //! Layers of thickness d_max from the top of the base (the highest base sphere's top), fixed
@@ -41,7 +42,7 @@ pub use config::*;
 
 pub use crate::driver::{Phase, Progress};
 use crate::measure::{LayerSums, Layers};
-use crate::steady::{Estimate, block_average, steady_start};
+use crate::steady::{Estimate, block_average};
 use granflow_dem::checkpoint;
 use granflow_dem::domain::Domain;
 use granflow_dem::error::DemError;
@@ -55,15 +56,15 @@ use granflow_dem::sim::{SimConfig, Simulation};
 pub struct ChuteRecord {
     /// Engine time of the last sample, s.
     pub time: f64,
-    /// Time since the flow started (negative before), s.
+    /// Time since the flow started, s (records are taken while flowing only).
     pub flow_time: f64,
-    /// Phase.
+    /// Phase (always `flowing`; kept for the time-series columns every cell shares).
     pub phase: Phase,
     /// Mass-weighted mean x-velocity of the flowing spheres, m/s.
     pub mean_velocity: f64,
     /// Translational kinetic energy per mass of the flowing spheres, ½⟨u²⟩, J/kg.
     pub kinetic_energy: f64,
-    /// Contacts per flowing sphere (all contacts counted twice over spheres).
+    /// Contact ends on flowing spheres per flowing sphere, at the record's last sample.
     pub coordination_number: f64,
     /// Layer sums of the record (flowing phase only).
     pub layers: Vec<LayerSums>,
@@ -147,25 +148,59 @@ pub struct ChuteCell {
 }
 
 /// Random sequential addition of discs of diameter `dia` in the periodic rectangle
-/// [0, lx) × [0, ly): `attempts` tries (a bumpy base, see [`BaseKind::Bumpy`]).
+/// [0, lx) × [0, ly): `attempts` tries (a bumpy base, see [`BaseKind::Bumpy`]). Candidates are
+/// checked against the discs of the 3 × 3 grid cells around them (cells at least `dia` wide),
+/// so the cost is linear in the attempts.
 fn rsa_monolayer(lx: f64, ly: f64, dia: f64, seed: u64, attempts: usize) -> Vec<[f64; 2]> {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x5eed_ba5e);
+    let (nx, ny) = (((lx / dia).floor() as usize).max(1), ((ly / dia).floor() as usize).max(1));
+    let (cx, cy) = (lx / nx as f64, ly / ny as f64);
+    let mut grid: Vec<Vec<usize>> = vec![Vec::new(); nx * ny];
     let mut out: Vec<[f64; 2]> = Vec::new();
     for _ in 0..attempts {
         let p = [rng.random::<f64>() * lx, rng.random::<f64>() * ly];
-        let clear = out.iter().all(|q| {
-            let mut dx = (p[0] - q[0]).abs();
-            let mut dy = (p[1] - q[1]).abs();
-            dx = dx.min(lx - dx);
-            dy = dy.min(ly - dy);
-            dx * dx + dy * dy >= dia * dia
-        });
+        let (i, j) = (((p[0] / cx) as usize).min(nx - 1), ((p[1] / cy) as usize).min(ny - 1));
+        let mut clear = true;
+        'search: for di in [nx - 1, 0, 1] {
+            for dj in [ny - 1, 0, 1] {
+                let cell = ((i + di) % nx) + nx * ((j + dj) % ny);
+                for &k in &grid[cell] {
+                    let q = out[k];
+                    let mut dx = (p[0] - q[0]).abs();
+                    let mut dy = (p[1] - q[1]).abs();
+                    dx = dx.min(lx - dx);
+                    dy = dy.min(ly - dy);
+                    if dx * dx + dy * dy < dia * dia {
+                        clear = false;
+                        break 'search;
+                    }
+                }
+            }
+        }
         if clear {
+            grid[i + nx * j].push(out.len());
             out.push(p);
         }
     }
     out
+}
+
+/// Where the steady tail of `series` starts, if it is steady: the last `window` values of every
+/// series pass the drift test, and so do the last 2 × `window` together, all at or after
+/// `first`. Returns the start of those 2 × `window` values.
+pub fn steady_tail(
+    series: &[&[f64]],
+    first: usize,
+    window: usize,
+    test: &crate::steady::DriftTest,
+) -> Option<usize> {
+    let n = series.first()?.len();
+    let start = n.checked_sub(2 * window)?;
+    if start < first {
+        return None;
+    }
+    series.iter().all(|x| test.is_steady(&x[n - window..]) && test.is_steady(&x[start..])).then_some(start)
 }
 
 impl ChuteCell {
@@ -224,7 +259,7 @@ impl ChuteCell {
             full.iter().map(|k| k.count as f64 * std::f64::consts::PI / 6.0 * k.diameter.powi(3)).sum();
         let free_height = lz - base_top - dmax;
         let fill = flow_volume / (lx * ly * free_height);
-        if fill > 0.55 {
+        if free_height <= 0.0 || free_height.is_nan() || fill > 0.55 {
             return Err(DemError::InvalidSetup(format!(
                 "{} flowing spheres fill {fill:.3} of the box above the base at full size (more than 0.55): \
                  raise cell.height = {} or lower cell.particles",
@@ -316,7 +351,7 @@ impl ChuteCell {
         &self.state.config
     }
 
-    /// All records (settling and flowing).
+    /// All records (taken while flowing).
     pub fn records(&self) -> &[ChuteRecord] {
         &self.state.records
     }
@@ -481,8 +516,19 @@ impl ChuteCell {
         }
         let mut one = vec![LayerSums::default(); layers.count];
         layers.accumulate(&self.sim, &mut one);
-        let contacts = self.sim.thermo().contacts as f64;
-        let flowing = self.state.flow_ids.len() as f64;
+        let closes_record = self.state.samples_in_record + 1 == self.state.config.measure.record_samples;
+        // Coordination number: contact ends on flowing spheres (a base contact counts once),
+        // taken at the record's last sample only (the contact walk costs a force pass's worth).
+        let coordination = if closes_record {
+            let ends: usize = self
+                .sim
+                .contacts()
+                .map(|c| usize::from(self.sim.is_free(c.index_a)) + usize::from(self.sim.is_free(c.index_b)))
+                .sum();
+            ends as f64 / self.state.flow_ids.len() as f64
+        } else {
+            0.0
+        };
         let (time, flow_time) = (self.sim.time(), self.flow_time());
         let rec = self.state.current.get_or_insert_with(|| ChuteRecord {
             time,
@@ -498,7 +544,7 @@ impl ChuteCell {
         rec.flow_time = flow_time;
         rec.mean_velocity += mu / m;
         rec.kinetic_energy += 0.5 * mu2 / m;
-        rec.coordination_number += 2.0 * contacts / flowing;
+        rec.coordination_number = coordination;
         for (l, s) in one.iter().enumerate() {
             rec.layers[l].add(s);
             if s.mass > 0.0 {
@@ -516,7 +562,6 @@ impl ChuteCell {
             let n = samples as f64;
             rec.mean_velocity /= n;
             rec.kinetic_energy /= n;
-            rec.coordination_number /= n;
             if !(rec.mean_velocity.is_finite() && rec.kinetic_energy.is_finite()) {
                 return Err(DemError::InvalidSetup(format!(
                     "non-finite record at t = {time} s (mean velocity {}, kinetic energy {})",
@@ -545,24 +590,18 @@ impl ChuteCell {
             return;
         }
         if last >= m.min_flow_time {
+            // The last 2L records (L = the shortest averaging window) are steady when the last L
+            // pass the drift test and so do all 2L together: a flow approaching its steady state
+            // slowly (exponentially, over several seconds) can look flat within one window, not
+            // against the window before it. Only records after min_flow_time count.
             let dt_rec = self.sim.time_step() * self.steps_per_record() as f64;
-            let min_window = (m.min_average_time / dt_rec).ceil() as usize;
+            let window = ((m.min_average_time / dt_rec).ceil() as usize).max(2 * crate::steady::MIN_BLOCKS);
             let first = flow.iter().position(|r| r.flow_time >= m.min_flow_time).unwrap_or(flow.len());
             let u: Vec<f64> = flow.iter().map(|r| r.mean_velocity).collect();
             let ke: Vec<f64> = flow.iter().map(|r| r.kinetic_energy).collect();
-            let stride = (min_window / 8).max(1);
-            // A flow approaching its steady state slowly (exponentially, over several seconds)
-            // can look flat within one window: the window must also agree with the window of
-            // the same length before it (the drift test over both together).
-            if let Some(start) = steady_start(&[&u, &ke], first, stride, min_window, &m.drift) {
-                let len = u.len() - start;
-                let looked_back = start >= first + len
-                    && m.drift.is_steady(&u[start - len..])
-                    && m.drift.is_steady(&ke[start - len..]);
-                if looked_back {
-                    self.finish(Outcome::Steady, Some(s.first_flow_record + start));
-                    return;
-                }
+            if let Some(start) = steady_tail(&[&u, &ke], first, window, &m.drift) {
+                self.finish(Outcome::Steady, Some(s.first_flow_record + start));
+                return;
             }
         }
         if last >= s.config.max_flow_time() {
@@ -634,39 +673,59 @@ impl ChuteCell {
         }
         let mean_u: Vec<f64> =
             total.iter().map(|t| if t.mass > 0.0 { t.mux / t.mass } else { f64::NAN }).collect();
-        let series = |f: &dyn Fn(&ChuteRecord, usize) -> f64, l: usize| -> Estimate {
-            let x: Vec<f64> = w.iter().map(|r| f(r, l)).filter(|x| x.is_finite()).collect();
-            if x.len() < 2 {
-                return Estimate::new(f64::NAN, f64::NAN);
+        // Per-record values give the standard errors (block averaging over the window); the
+        // values themselves are the window's ratios of sums (Eq. 3.6a, 3.11: mass-weighted over
+        // all samples), as in the plane-shear cell.
+        let estimate = |value: f64, per_record: Vec<f64>| -> Estimate {
+            let x: Vec<f64> = per_record.into_iter().filter(|x| x.is_finite()).collect();
+            if x.len() < 2 || !value.is_finite() {
+                return Estimate::new(value, f64::NAN);
             }
-            let b = block_average(&x);
-            Estimate::new(b.mean, b.std_err)
+            Estimate::new(value, block_average(&x).std_err)
         };
-        let vs_of = |r: &ChuteRecord, l: usize| {
-            r.layers[l].volume / (r.layers[l].samples.max(1) as f64 * layers.area * layers.thickness)
-        };
-        let u_of = |r: &ChuteRecord, l: usize| r.layers[l].mux / r.layers[l].mass;
-        let t_time = |r: &ChuteRecord, l: usize| {
-            let s = &r.layers[l];
-            let u = mean_u[l];
+        let solid_fraction =
+            |s: &LayerSums| s.volume / (s.samples.max(1) as f64 * layers.area * layers.thickness);
+        let velocity = |s: &LayerSums| s.mux / s.mass;
+        // Eq. 3.6: fluctuations about the window's mean velocity of the layer.
+        let temperature = |s: &LayerSums, u: f64| {
             ((s.mux2 - 2.0 * u * s.mux + u * u * s.mass) + s.muy2 + s.muz2) / (3.0 * s.mass)
         };
-        let t_own = |r: &ChuteRecord, l: usize| r.own_mean_fluctuation[l] / (3.0 * r.layers[l].mass);
         let mut rows: Vec<ChuteLayer> = (0..nl)
-            .map(|l| ChuteLayer {
-                z: layers.center(l) - layers.base,
-                solid_fraction: series(&vs_of, l),
-                velocity: series(&u_of, l),
-                temperature: series(&t_time, l),
-                temperature_own_mean: series(&t_own, l),
+            .map(|l| {
+                let per = |f: &dyn Fn(&ChuteRecord) -> f64| -> Vec<f64> { w.iter().map(f).collect() };
+                let own_sum: f64 = w.iter().map(|r| r.own_mean_fluctuation[l]).sum();
+                ChuteLayer {
+                    z: layers.center(l) - layers.base,
+                    solid_fraction: estimate(
+                        solid_fraction(&total[l]),
+                        per(&|r| solid_fraction(&r.layers[l])),
+                    ),
+                    velocity: estimate(velocity(&total[l]), per(&|r| velocity(&r.layers[l]))),
+                    temperature: estimate(
+                        temperature(&total[l], mean_u[l]),
+                        per(&|r| temperature(&r.layers[l], mean_u[l])),
+                    ),
+                    temperature_own_mean: estimate(
+                        own_sum / (3.0 * total[l].mass),
+                        per(&|r| r.own_mean_fluctuation[l] / (3.0 * r.layers[l].mass)),
+                    ),
+                }
             })
             .collect();
-        // Flow depth: solids volume per area over the bulk solid fraction (fixed point).
+        // Flow depth: solids volume per area over the bulk solid fraction.
         let solids: f64 =
             rows.iter().map(|r| r.solid_fraction.value * layers.thickness).filter(|x| x.is_finite()).sum();
         let mut bulk =
             rows.iter().map(|r| r.solid_fraction.value).filter(|x| x.is_finite()).fold(0.0, f64::max);
+        if !(bulk > 0.0 && solids > 0.0) {
+            return Err(DemError::InvalidSetup(
+                "the layers of the averaging window hold no solids (every sphere left the flow?)".into(),
+            ));
+        }
         let mut depth = solids / bulk;
+        // Fixed point of H = solids / ⟨v_s⟩(0.2 H … 0.8 H); stops when H no longer changes (the
+        // selection of layers is discrete: it settles in a few steps, or cycles between two
+        // selections, and then the last H is kept).
         for _ in 0..50 {
             let sel: Vec<f64> = rows
                 .iter()
@@ -677,7 +736,12 @@ impl ChuteCell {
                 break;
             }
             bulk = sel.iter().sum::<f64>() / sel.len() as f64;
-            depth = solids / bulk;
+            let next = solids / bulk;
+            let settled = (next - depth).abs() <= 1e-12 * depth;
+            depth = next;
+            if settled {
+                break;
+            }
         }
         // Drop the empty layers above the flow.
         while rows.last().is_some_and(|r| !(r.solid_fraction.value > 0.0 && r.velocity.value.is_finite())) {
@@ -711,6 +775,18 @@ impl ChuteCell {
             let t: Vec<f64> = w.iter().map(|r| r.flow_time).collect();
             crate::measure::linear_fit(&t, &flow_u).0
         };
+        for (name, v) in [
+            ("depth", depth),
+            ("slip_velocity", slip.value),
+            ("surface_velocity", surface.value),
+            ("mean_velocity", u_mean.value),
+        ] {
+            if !v.is_finite() {
+                return Err(DemError::InvalidSetup(format!(
+                    "the chute summary has a non-finite {name} ({v}): the averaging window is empty or the run blew up"
+                )));
+            }
+        }
         Ok(ChuteSummary {
             steady_state_found: outcome == Outcome::Steady,
             outcome: outcome.as_str(),
@@ -814,4 +890,32 @@ pub struct ChuteSummary {
     pub temperature_scale: f64,
     /// The layer profile.
     pub layers: Vec<ChuteLayer>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::steady::DriftTest;
+
+    /// A deterministic, zero-mean noise of amplitude 0.05 (a fixed pseudo-random sequence).
+    fn noise(k: usize) -> f64 {
+        let x = ((k as f64 * 12.9898).sin() * 43758.5453).fract();
+        0.1 * (x - 0.5)
+    }
+
+    #[test]
+    fn a_steady_tail_is_found_and_a_slow_approach_is_not() {
+        let test = DriftTest { z: 2.0, relative_tolerance: 0.0 };
+        // Flat with noise from the start: steady as soon as 2 windows exist after `first`.
+        let flat: Vec<f64> = (0..400).map(|k| 1.0 + noise(k)).collect();
+        assert_eq!(steady_tail(&[&flat], 100, 100, &test), Some(200));
+        assert_eq!(steady_tail(&[&flat[..250]], 100, 100, &test), None);
+        // A slow exponential approach, 1 − e^{−k/τ}, τ = 150 records: each window of 100 looks
+        // nearly flat late on, but the two together still rise.
+        let slow: Vec<f64> = (0..400).map(|k| 1.0 - (-(k as f64) / 150.0).exp() + 0.2 * noise(k)).collect();
+        assert_eq!(steady_tail(&[&slow], 100, 100, &test), None);
+        // A steady series beside a drifting one is not steady.
+        let ramp: Vec<f64> = (0..400).map(|k| k as f64 * 1e-3 + noise(k)).collect();
+        assert_eq!(steady_tail(&[&flat, &ramp], 100, 100, &test), None);
+    }
 }

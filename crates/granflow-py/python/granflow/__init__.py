@@ -472,8 +472,9 @@ class ChuteResult:
         ``outcome``, ``depth_ratio``, ``slip_velocity_hat`` with ``slip_velocity_hat_err``, …).
     profile : dict
         Arrays of ``profile.csv``'s columns: ``Z``, ``v_s``, ``u_hat``, ``T_hat``, ``T_own_hat``
-        (each with ``_err``; Eq. 6.22j, so that they can be set beside :func:`incline`), ``z_m``,
-        ``u_m_per_s``, ``T_m2_per_s2``.
+        (each with ``_err``; Eq. 6.22j, so that they can be set beside :func:`incline`), then the
+        SI columns ``z_m``, ``u_m_per_s``, ``T_m2_per_s2``, ``T_own_m2_per_s2`` (with ``_err``) —
+        the columns of ``profile.csv``.
     timeseries : dict
         The records (``time``, ``flow_time``, ``mean_velocity``, ``kinetic_energy``, …).
     """
@@ -570,7 +571,11 @@ def chute(
         "T_own_hat_err": col("temperature_own_mean", "std_err", ts),
         "z_m": np.array([layer["z"] for layer in layers]),
         "u_m_per_s": col("velocity", "value"),
+        "u_m_per_s_err": col("velocity", "std_err"),
         "T_m2_per_s2": col("temperature", "value"),
+        "T_m2_per_s2_err": col("temperature", "std_err"),
+        "T_own_m2_per_s2": col("temperature_own_mean", "value"),
+        "T_own_m2_per_s2_err": col("temperature_own_mean", "std_err"),
     }
     ts_cols = dict(cell.timeseries())
     ts_cols["phase"] = np.asarray(ts_cols["phase"], dtype=object)
