@@ -57,6 +57,9 @@ fn a_small_chute_runs_to_an_end_with_a_finite_profile() {
     // A 30° slope on a flat frictional base accelerates the layer within 0.1 s.
     assert!(s.mean_velocity.value > 0.0, "{:?}", s.mean_velocity);
     assert!(!s.layers.is_empty());
+    for e in [s.slip_velocity, s.surface_velocity, s.mean_velocity, s.kinetic_energy, s.mass_flow_rate] {
+        assert!(e.value.is_finite() && e.std_err.is_finite(), "{e:?}");
+    }
     for l in &s.layers {
         assert!(l.solid_fraction.value.is_finite() && l.velocity.value.is_finite(), "{l:?}");
         // Temperature about each sample's own mean cannot exceed the one about the time mean.

@@ -752,7 +752,7 @@ impl ChuteCell {
         let surface = rows
             .iter()
             .rev()
-            .find(|r| r.z <= depth)
+            .find(|r| r.z <= depth && r.velocity.std_err.is_finite())
             .map_or(Estimate::new(f64::NAN, f64::NAN), |r| r.velocity);
         let slip = rows.first().map_or(Estimate::new(f64::NAN, f64::NAN), |r| r.velocity);
         let flow_u: Vec<f64> = w.iter().map(|r| r.mean_velocity).collect();
@@ -856,7 +856,7 @@ pub struct ChuteSummary {
     pub mean_solid_fraction: f64,
     /// Mean velocity of the lowest layer, m/s.
     pub slip_velocity: Estimate,
-    /// Mean velocity of the highest layer below H, m/s.
+    /// Mean velocity of the highest layer below H (with enough records for an error), m/s.
     pub surface_velocity: Estimate,
     /// Slip velocity / √(g H sin θ) (Eq. 6.22j).
     pub slip_velocity_hat: Estimate,
