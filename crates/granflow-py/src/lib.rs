@@ -562,6 +562,26 @@ cell_class!(
     granflow_cells::chute::ChuteConfig,
     "the inclined chute",
     {
+        /// The summary as the flat JSON of `summary.json` (`x` and `x_err`, no layers); a
+        /// ValueError before the run has ended.
+        fn flat_summary_json(&self) -> PyResult<String> {
+            if !self.cell.is_finished() {
+                return Err(value_error("the run has not finished: call advance until finished"));
+            }
+            let s = self.cell.summary().map_err(dem_error)?;
+            to_json(&s.flat_json().map_err(dem_error)?)
+        }
+
+        /// The steady profile: float arrays named as the columns of `profile.csv`.
+        fn profile<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            let rows = self.cell.summary().map_err(dem_error)?.profile_rows();
+            let d = PyDict::new(py);
+            for (k, name) in granflow_cells::chute::PROFILE_COLUMNS.iter().enumerate() {
+                d.set_item(*name, PyArray1::from_vec(py, rows.iter().map(|r| r[k]).collect()))?;
+            }
+            Ok(d)
+        }
+
         /// The records: float arrays `time`, `flow_time`, `mean_velocity`, `kinetic_energy`,
         /// `coordination_number` and `phase` (list of str).
         fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

@@ -892,6 +892,81 @@ pub struct ChuteSummary {
     pub layers: Vec<ChuteLayer>,
 }
 
+/// The columns of a chute's `profile.csv`, in order: the dimensionless profile of Eq. 6.22j
+/// (what `granflow incline --compare` reads) with errors, then the SI columns.
+pub const PROFILE_COLUMNS: [&str; 16] = [
+    "Z",
+    "v_s",
+    "v_s_err",
+    "u_hat",
+    "u_hat_err",
+    "T_hat",
+    "T_hat_err",
+    "T_own_hat",
+    "T_own_hat_err",
+    "z_m",
+    "u_m_per_s",
+    "u_m_per_s_err",
+    "T_m2_per_s2",
+    "T_m2_per_s2_err",
+    "T_own_m2_per_s2",
+    "T_own_m2_per_s2_err",
+];
+
+impl ChuteSummary {
+    /// One row of [`PROFILE_COLUMNS`] per layer (NaN where a value or error is undefined):
+    /// Z = z/H, û = u/√(g H sin θ), T̂ = T/(g d cos θ) (Eq. 6.22j).
+    pub fn profile_rows(&self) -> Vec<[f64; 16]> {
+        let (vs, ts) = (self.velocity_scale, self.temperature_scale);
+        self.layers
+            .iter()
+            .map(|l| {
+                [
+                    l.z / self.depth,
+                    l.solid_fraction.value,
+                    l.solid_fraction.std_err,
+                    l.velocity.value / vs,
+                    l.velocity.std_err / vs,
+                    l.temperature.value / ts,
+                    l.temperature.std_err / ts,
+                    l.temperature_own_mean.value / ts,
+                    l.temperature_own_mean.std_err / ts,
+                    l.z,
+                    l.velocity.value,
+                    l.velocity.std_err,
+                    l.temperature.value,
+                    l.temperature.std_err,
+                    l.temperature_own_mean.value,
+                    l.temperature_own_mean.std_err,
+                ]
+            })
+            .collect()
+    }
+
+    /// The summary as a flat JSON object: each averaged value `x` as `x` and `x_err` (the
+    /// convention of every granflow summary), without the layers (they are the profile).
+    pub fn flat_json(&self) -> Result<serde_json::Value, DemError> {
+        let v =
+            serde_json::to_value(self).map_err(|e| DemError::InvalidSetup(format!("chute summary: {e}")))?;
+        let mut out = serde_json::Map::new();
+        if let serde_json::Value::Object(m) = v {
+            for (k, x) in m {
+                match x {
+                    _ if k == "layers" => {}
+                    serde_json::Value::Object(e) if e.contains_key("value") && e.contains_key("std_err") => {
+                        out.insert(format!("{k}_err"), e["std_err"].clone());
+                        out.insert(k, e["value"].clone());
+                    }
+                    other => {
+                        out.insert(k, other);
+                    }
+                }
+            }
+        }
+        Ok(serde_json::Value::Object(out))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use granflow_cells::chute::{ChuteCell, ChuteConfig, ChuteSummary};
+use granflow_cells::chute::{ChuteCell, ChuteConfig, ChuteSummary, PROFILE_COLUMNS};
 use granflow_cells::driver::Phase;
 
 use crate::output::{CsvTable, Reuse, atomic_write, prepare_out_dir, write_json};
@@ -119,7 +119,7 @@ fn run_in_pool(cfg: &ChuteConfig, args: &Args) -> anyhow::Result<()> {
     write_timeseries(out, &cell)?;
     let s = cell.summary()?;
     write_profile(out, &s)?;
-    let mut json = flat_summary(&s)?;
+    let mut json = s.flat_json()?;
     if let Some(m) = json.as_object_mut() {
         m.insert("wall_seconds".into(), wall.into());
         m.insert("threads".into(), rayon::current_num_threads().into());
@@ -150,78 +150,15 @@ fn run_in_pool(cfg: &ChuteConfig, args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The summary as JSON with each averaged value `x` written as `x` and `x_err` (the convention
-/// of every granflow summary), the layers left to profile.csv.
-fn flat_summary(s: &ChuteSummary) -> anyhow::Result<serde_json::Value> {
-    let v = serde_json::to_value(s).context("summary")?;
-    let mut out = serde_json::Map::new();
-    if let serde_json::Value::Object(m) = v {
-        for (k, x) in m {
-            if k == "layers" {
-                continue;
-            }
-            match x {
-                serde_json::Value::Object(e) if e.contains_key("value") && e.contains_key("std_err") => {
-                    out.insert(k.clone(), e["value"].clone());
-                    out.insert(format!("{k}_err"), e["std_err"].clone());
-                }
-                other => {
-                    out.insert(k, other);
-                }
-            }
-        }
-    }
-    Ok(serde_json::Value::Object(out))
-}
-
 /// The first key whose value is null (a NaN or infinity serialised by serde_json).
 fn first_non_finite(v: &serde_json::Value) -> Option<String> {
     v.as_object()?.iter().find(|(_, x)| x.is_null()).map(|(k, _)| k.clone())
 }
 
 fn write_profile(out: &Path, s: &ChuteSummary) -> anyhow::Result<()> {
-    let mut t = CsvTable::new([
-        "Z",
-        "v_s",
-        "v_s_err",
-        "u_hat",
-        "u_hat_err",
-        "T_hat",
-        "T_hat_err",
-        "T_own_hat",
-        "T_own_hat_err",
-        "z_m",
-        "u_m_per_s",
-        "u_m_per_s_err",
-        "T_m2_per_s2",
-        "T_m2_per_s2_err",
-        "T_own_m2_per_s2",
-        "T_own_m2_per_s2_err",
-    ])?;
-    let (vs, ts) = (s.velocity_scale, s.temperature_scale);
-    for l in &s.layers {
-        t.row(
-            [
-                l.z / s.depth,
-                l.solid_fraction.value,
-                l.solid_fraction.std_err,
-                l.velocity.value / vs,
-                l.velocity.std_err / vs,
-                l.temperature.value / ts,
-                l.temperature.std_err / ts,
-                l.temperature_own_mean.value / ts,
-                l.temperature_own_mean.std_err / ts,
-                l.z,
-                l.velocity.value,
-                l.velocity.std_err,
-                l.temperature.value,
-                l.temperature.std_err,
-                l.temperature_own_mean.value,
-                l.temperature_own_mean.std_err,
-            ]
-            .iter()
-            .map(|x| if x.is_finite() { format!("{x}") } else { String::new() }),
-        )?;
+    let mut t = CsvTable::new(PROFILE_COLUMNS)?;
+    for row in s.profile_rows() {
+        t.row(row.iter().map(|x| if x.is_finite() { format!("{x}") } else { String::new() }))?;
     }
     t.save(&out.join("profile.csv"))
 }

@@ -543,45 +543,10 @@ def chute(
     else:
         cell = ChuteCell(text, fmt, source, _assignments(set), threads)
     wall = _run_cell(cell, progress, checkpoint, checkpoint_every, chunk_steps)
-    raw = json.loads(cell.summary_json())
-    layers = raw.pop("layers")
-    summary: Dict[str, Any] = {}
-    for key, value in raw.items():
-        if isinstance(value, dict) and _set_keys(value) == {"value", "std_err"}:
-            summary[key] = value["value"]
-            summary[f"{key}_err"] = value["std_err"]
-        else:
-            summary[key] = value
+    summary: Dict[str, Any] = json.loads(cell.flat_summary_json())
     summary["wall_seconds"] = wall
     summary["threads"] = threads
-    vs, ts, depth = raw["velocity_scale"], raw["temperature_scale"], raw["depth"]
-
-    def col(name: str, part: str, scale: float = 1.0) -> np.ndarray:
-        return np.array([(layer[name][part] if layer[name][part] is not None else np.nan) / scale for layer in layers])
-
-    profile = {
-        "Z": np.array([layer["z"] / depth for layer in layers]),
-        "v_s": col("solid_fraction", "value"),
-        "v_s_err": col("solid_fraction", "std_err"),
-        "u_hat": col("velocity", "value", vs),
-        "u_hat_err": col("velocity", "std_err", vs),
-        "T_hat": col("temperature", "value", ts),
-        "T_hat_err": col("temperature", "std_err", ts),
-        "T_own_hat": col("temperature_own_mean", "value", ts),
-        "T_own_hat_err": col("temperature_own_mean", "std_err", ts),
-        "z_m": np.array([layer["z"] for layer in layers]),
-        "u_m_per_s": col("velocity", "value"),
-        "u_m_per_s_err": col("velocity", "std_err"),
-        "T_m2_per_s2": col("temperature", "value"),
-        "T_m2_per_s2_err": col("temperature", "std_err"),
-        "T_own_m2_per_s2": col("temperature_own_mean", "value"),
-        "T_own_m2_per_s2_err": col("temperature_own_mean", "std_err"),
-    }
+    profile = dict(cell.profile())
     ts_cols = dict(cell.timeseries())
     ts_cols["phase"] = np.asarray(ts_cols["phase"], dtype=object)
     return ChuteResult(summary=summary, profile=profile, timeseries=ts_cols)
-
-
-def _set_keys(d: Mapping[str, Any]) -> "set[str]":
-    """The keys of a dict as a set (the builtin ``set`` is shadowed by keyword arguments above)."""
-    return {str(k) for k in d}

@@ -62,6 +62,10 @@ class Chute:
     def progress(self) -> Tuple[str, int, int, float]:
         """(phase, step, estimated total steps, flow time in s or −1 before the flow)."""
     def summary_json(self) -> str: ...
+    def flat_summary_json(self) -> str:
+        """The flat JSON of summary.json (``x`` and ``x_err``, no layers)."""
+    def profile(self) -> Dict[str, object]:
+        """Arrays named as profile.csv's columns."""
     def timeseries(self) -> Dict[str, object]: ...
 
 def incline(
