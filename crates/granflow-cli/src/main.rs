@@ -5,6 +5,7 @@
 //! function; this file only dispatches.
 
 mod dem;
+mod fit;
 mod framework;
 mod incline;
 mod output;
@@ -37,6 +38,9 @@ enum Command {
     /// Discrete element simulations.
     #[command(subcommand)]
     Dem(dem::DemCommand),
+    /// Fit the framework or a model to DEM points (a campaign's points.csv).
+    #[command(subcommand)]
+    Fit(fit::FitCommand),
 }
 
 fn main() -> std::process::ExitCode {
@@ -47,6 +51,7 @@ fn main() -> std::process::ExitCode {
         Command::Incline(a) => incline::run(a),
         Command::Relevance(a) => relevance::run(a),
         Command::Dem(c) => dem::run(c),
+        Command::Fit(c) => fit::run(c),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
