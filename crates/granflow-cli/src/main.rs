@@ -4,6 +4,7 @@
 //! Each subcommand lives in its own module with an `Args` struct (its flags) and a `run`
 //! function; this file only dispatches.
 
+mod campaign;
 mod dem;
 mod fit;
 mod framework;
@@ -38,6 +39,9 @@ enum Command {
     /// Discrete element simulations.
     #[command(subcommand)]
     Dem(dem::DemCommand),
+    /// A grid of DEM experiments over any config keys, gathered into points.csv / .parquet;
+    /// `campaign merge` gathers the shards of a job array.
+    Campaign(campaign::Args),
     /// Fit the framework or a model to DEM points (a campaign's points.csv).
     #[command(subcommand)]
     Fit(fit::FitCommand),
@@ -52,6 +56,7 @@ fn main() -> std::process::ExitCode {
         Command::Relevance(a) => relevance::run(a),
         Command::Dem(c) => dem::run(c),
         Command::Fit(c) => fit::run(c),
+        Command::Campaign(a) => campaign::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

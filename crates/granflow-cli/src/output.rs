@@ -103,7 +103,11 @@ pub fn prepare_out_dir(dir: &Path, command: &str, owned: &[&str], reuse: Reuse) 
             let unfinished = if dir.join("checkpoint.bin").exists() { " (with a checkpoint)" } else { "" };
             anyhow::bail!(
                 "{shown} already holds a `granflow {command}` run{unfinished}: --force replaces it{}",
-                if owned.contains(&"checkpoint.bin") { ", --resume continues it" } else { "" }
+                if owned.iter().any(|o| ["checkpoint.bin", "campaign.json"].contains(o)) {
+                    ", --resume continues it"
+                } else {
+                    ""
+                }
             )
         }
         Reuse::Replace => {

@@ -31,6 +31,40 @@ impl PlaneShearCell {
         Ok(())
     }
 
+    /// A new experiment that starts from this cell's final state — the same packing, walls and
+    /// control — at another bottom velocity, reached from the current one in
+    /// `shear.increments` increments of `shear.increment_steps` steps: a stepped-velocity series,
+    /// as a ring-shear test steps its speed, so that only the transient between neighbouring
+    /// steady states is simulated. `config` may differ from this cell's only in the `[shear]`
+    /// section (velocity, increments and run length); the records start afresh and the shearing
+    /// time counts from the start of the new ramp.
+    pub fn continue_with(mut self, config: PlaneShearConfig) -> Result<Self, DemError> {
+        config.validate()?;
+        let mut same = config.clone();
+        same.shear = self.state.config.shear;
+        if same != self.state.config {
+            return Err(DemError::InvalidSetup(
+                "a stepped point may change only the [shear] section of the previous point's config".into(),
+            ));
+        }
+        if self.state.phase != Phase::Done {
+            return Err(DemError::InvalidSetup(format!(
+                "a stepped point starts from a finished point; the previous one is in phase {}",
+                self.state.phase.name()
+            )));
+        }
+        self.state.ramp_from = self.state.config.shear.bottom_velocity;
+        self.state.config = config;
+        self.state.records.clear();
+        self.state.first_shear_record = 0;
+        self.state.layers = None;
+        self.state.steady_start = None;
+        self.state.steady_found = false;
+        self.state.last_check = 0;
+        self.start_ramp();
+        Ok(self)
+    }
+
     pub(crate) fn ramp_total(&self) -> u64 {
         self.state.config.shear.increments as u64 * self.state.config.shear.increment_steps
     }
@@ -143,7 +177,8 @@ impl PlaneShearCell {
         let bottom_v = match phase {
             Phase::Ramp => {
                 let k = self.state.phase_steps / shear.increment_steps + 1;
-                v * k as f64 / shear.increments as f64
+                let v0 = self.state.ramp_from;
+                v0 + (v - v0) * k as f64 / shear.increments as f64
             }
             Phase::Shearing => v,
             _ => 0.0,

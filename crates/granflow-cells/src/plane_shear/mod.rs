@@ -201,6 +201,9 @@ struct CellState {
     volume_start: f64,
     volume_target: Option<f64>,
     shear_start_time: f64,
+    /// Bottom velocity the ramp starts from (0 from rest; a stepped series starts from the
+    /// previous point's velocity), m/s.
+    ramp_from: f64,
     layers: Option<Layers>,
     records: Vec<Record>,
     first_shear_record: usize,

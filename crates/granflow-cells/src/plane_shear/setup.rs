@@ -157,6 +157,7 @@ impl PlaneShearCell {
             volume_start: 0.0,
             volume_target: None,
             shear_start_time: f64::NAN,
+            ramp_from: 0.0,
             layers: None,
             records: Vec::new(),
             first_shear_record: 0,

@@ -1,8 +1,8 @@
 //! `granflow dem …`: discrete element simulations.
 
 mod bench;
-mod chute;
-mod plane_shear;
+pub mod chute;
+pub mod plane_shear;
 mod run;
 
 /// DEM subcommands.

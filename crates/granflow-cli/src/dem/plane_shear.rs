@@ -58,6 +58,13 @@ pub struct Args {
 
 /// Runs `granflow dem plane-shear`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    run_from(args, None)
+}
+
+/// Runs `granflow dem plane-shear`, starting from `start` (a cell continued from another
+/// point's final state, [`PlaneShearCell::continue_with`]) instead of a new packing, unless
+/// `--resume` continues this run's own checkpoint.
+pub fn run_from(args: Args, start: Option<PlaneShearCell>) -> anyhow::Result<()> {
     let mut cfg: PlaneShearConfig = read_config(&args.config, &args.set.set)?;
     cfg.procedure.allow_large_time_step |= args.allow_large_time_step;
     cfg.validate().with_context(|| format!("{}", args.config.display()))?;
@@ -68,7 +75,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Reuse::from_flags(args.resume, args.force)?,
     )?;
     let threads = args.threads;
-    super::with_threads(threads, move || run_in_pool(&cfg, &args))?
+    super::with_threads(threads, move || run_in_pool(&cfg, &args, start))?
 }
 
 /// What the CLI keeps in the checkpoint besides the cell: wall seconds of earlier runs.
@@ -77,7 +84,7 @@ struct RunClock {
     wall_seconds: f64,
 }
 
-fn run_in_pool(cfg: &PlaneShearConfig, args: &Args) -> anyhow::Result<()> {
+fn run_in_pool(cfg: &PlaneShearConfig, args: &Args, start: Option<PlaneShearCell>) -> anyhow::Result<()> {
     let out = &args.out;
     let ck_path = out.join("checkpoint.bin");
     let (mut cell, clock) = if args.resume {
@@ -99,6 +106,8 @@ fn run_in_pool(cfg: &PlaneShearConfig, args: &Args) -> anyhow::Result<()> {
         }
         cell.set_run_length(&cfg.shear)?;
         (cell, clock)
+    } else if let Some(cell) = start {
+        (cell, RunClock::default())
     } else {
         let cell = PlaneShearCell::new(cfg.clone())?;
         super::warn_above_critical(
