@@ -37,6 +37,34 @@ pub enum FitError {
     /// A model evaluation failed.
     #[error(transparent)]
     Rheology(#[from] granflow_rheology::RheologyError),
+    /// A parameter named for a fit is not one the model reads, or is both fixed and freed.
+    #[error("parameter `{key}`: {reason}")]
+    Parameter {
+        /// The key as in a `--params` file.
+        key: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The bounds given for a parameter are not a valid interval within its physical range.
+    #[error("bounds of `{key}` [{lower}, {upper}]: {reason}")]
+    Bounds {
+        /// The parameter's key.
+        key: String,
+        /// Lower bound given.
+        lower: f64,
+        /// Upper bound given.
+        upper: f64,
+        /// What is wrong.
+        reason: String,
+    },
+    /// No start of a fit could be evaluated, or the fit found no minimum.
+    #[error("fit of {what}: {reason}")]
+    NoFit {
+        /// What was being fitted.
+        what: String,
+        /// Why it failed.
+        reason: String,
+    },
 }
 
 /// A measured value and its standard error (`None` where the table gives none).
