@@ -203,6 +203,29 @@ impl Axis {
     }
 }
 
+/// One `[[series]]` of a campaign: its own base keys, axes and combination; a campaign of
+/// several series runs their points one series after the other (e.g. stress-controlled
+/// critical-state points and volume-controlled rate series in one data set).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Series {
+    /// Its name (the table's `series` column).
+    pub name: String,
+    /// Keys set for its points on top of the campaign's base.
+    #[serde(default)]
+    pub base: toml::Table,
+    /// How its axes combine (default `cross`).
+    #[serde(default)]
+    pub combine: Combine,
+    /// As `campaign.stepped`, for this series (default: the campaign's, if this series has
+    /// that axis).
+    #[serde(default)]
+    pub stepped: Option<String>,
+    /// Its axes (at least one).
+    #[serde(default, rename = "axis")]
+    pub axes: Vec<Axis>,
+}
+
 /// A campaign file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -212,9 +235,12 @@ pub struct CampaignConfig {
     /// Keys set for every point on top of `base_config` (a partial config of the cell).
     #[serde(default)]
     pub base: toml::Table,
-    /// The axes (at least one).
+    /// The axes (at least one, unless the campaign is made of `[[series]]`).
     #[serde(default, rename = "axis")]
     pub axes: Vec<Axis>,
+    /// Series, each with its own axes (instead of top-level axes).
+    #[serde(default)]
+    pub series: Vec<Series>,
 }
 
 /// One point of a campaign: its name, its position and the values of the axes.
@@ -230,12 +256,19 @@ pub struct PointSpec {
     pub chain: usize,
     /// The point it starts from (stepped campaigns: the previous point of its chain).
     pub starts_from: Option<usize>,
+    /// The name of its `[[series]]` (campaigns of several series).
+    #[serde(default)]
+    pub series: Option<String>,
+    /// Its series's `base` keys, set after the campaign's base and before the axis values.
+    #[serde(default)]
+    pub series_base: toml::Table,
 }
 
 impl PointSpec {
     /// The point's config: `base` with this point's axis values set.
     pub fn config_table(&self, base: &toml::Table) -> Result<toml::Table> {
         let mut t = base.clone();
+        merge_tables(&mut t, &self.series_base);
         for (key, value) in &self.settings {
             let path = granflow_config::split_key(key).map_err(|e| err(format!("{}: {e}", self.name)))?;
             granflow_config::set_path(&mut t, &path, value.clone())
@@ -264,24 +297,110 @@ impl CampaignConfig {
         granflow_config::from_table(table, source).map_err(|e| err(e.to_string()))
     }
 
-    /// The points, in campaign order. Errors name the axis and what is wrong.
-    pub fn points(&self) -> Result<Vec<PointSpec>> {
-        if self.axes.is_empty() {
-            return Err(err("a campaign needs at least one [[axis]]"));
+    /// Every axis key, in order of first appearance (the table's axis columns).
+    pub fn axis_keys(&self) -> Vec<String> {
+        let mut keys: Vec<String> = Vec::new();
+        for a in self.axes.iter().chain(self.series.iter().flat_map(|s| &s.axes)) {
+            if !keys.contains(&a.key) {
+                keys.push(a.key.clone());
+            }
         }
-        let values: Vec<Vec<toml::Value>> =
-            self.axes.iter().enumerate().map(|(i, a)| a.expand(i)).collect::<Result<_>>()?;
+        keys
+    }
+
+    /// The points, in campaign order. Errors name the series, the axis and what is wrong.
+    pub fn points(&self) -> Result<Vec<PointSpec>> {
+        let groups: Vec<Group<'_>> = if self.series.is_empty() {
+            if self.axes.is_empty() {
+                return Err(err("a campaign needs at least one [[axis]] (or [[series]] with axes)"));
+            }
+            vec![Group {
+                name: None,
+                base: toml::Table::new(),
+                axes: &self.axes,
+                combine: self.campaign.combine,
+                stepped: self.campaign.stepped.as_deref(),
+            }]
+        } else {
+            if !self.axes.is_empty() {
+                return Err(err("give the axes inside each [[series]], not at the top level as well"));
+            }
+            let mut names: Vec<&str> = Vec::new();
+            self.series
+                .iter()
+                .map(|s| {
+                    if s.name.is_empty() || names.contains(&s.name.as_str()) {
+                        return Err(err(format!(
+                            "series names must be distinct and not empty (`{}`)",
+                            s.name
+                        )));
+                    }
+                    names.push(&s.name);
+                    Ok(Group {
+                        name: Some(s.name.clone()),
+                        base: s.base.clone(),
+                        axes: &s.axes,
+                        combine: s.combine,
+                        // The campaign's stepped key applies to the series that sweep it.
+                        stepped: s.stepped.as_deref().or(self
+                            .campaign
+                            .stepped
+                            .as_deref()
+                            .filter(|k| s.axes.iter().any(|a| a.key == *k))),
+                    })
+                })
+                .collect::<Result<_>>()?
+        };
+        let mut points = Vec::new();
+        for g in &groups {
+            let mut p = g.expand(self.campaign.cell, points.len())?;
+            if points.len() + p.len() > MAX_POINTS {
+                return Err(err(format!("the campaign has more than {MAX_POINTS} points")));
+            }
+            points.append(&mut p);
+        }
+        let width = (points.len().saturating_sub(1)).to_string().len().max(4);
+        for p in &mut points {
+            p.name = format!("p{:0width$}", p.index);
+        }
+        Ok(points)
+    }
+}
+
+/// The axes of the whole campaign or of one series.
+struct Group<'a> {
+    name: Option<String>,
+    base: toml::Table,
+    axes: &'a [Axis],
+    combine: Combine,
+    stepped: Option<&'a str>,
+}
+
+impl Group<'_> {
+    /// The group's points, numbered from `offset`.
+    fn expand(&self, cell: CellKind, offset: usize) -> Result<Vec<PointSpec>> {
+        let within = self.name.as_ref().map_or(String::new(), |n| format!("series `{n}`: "));
+        let e = |m: String| err(format!("{within}{m}"));
+        if self.axes.is_empty() {
+            return Err(e("needs at least one [[series.axis]]".into()));
+        }
+        let values: Vec<Vec<toml::Value>> = self
+            .axes
+            .iter()
+            .enumerate()
+            .map(|(i, a)| a.expand(i).map_err(|x| e(x.0)))
+            .collect::<Result<_>>()?;
         for (i, a) in self.axes.iter().enumerate() {
             if let Some(j) = self.axes[..i].iter().position(|b| b.key == a.key) {
-                return Err(err(format!("axes {} and {} both set `{}`", j + 1, i + 1, a.key)));
+                return Err(e(format!("axes {} and {} both set `{}`", j + 1, i + 1, a.key)));
             }
         }
         // Index tuples into each axis's values.
-        let tuples: Vec<Vec<usize>> = match self.campaign.combine {
+        let tuples: Vec<Vec<usize>> = match self.combine {
             Combine::Zip => {
                 let n = values[0].len();
                 if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| v.len() != n) {
-                    return Err(err(format!(
+                    return Err(e(format!(
                         "combine = \"zip\": axis {} (`{}`) has {} values, axis 1 has {n}",
                         i + 1,
                         self.axes[i].key,
@@ -295,7 +414,7 @@ impl CampaignConfig {
                     .iter()
                     .try_fold(1usize, |acc, v| acc.checked_mul(v.len()).filter(|&t| t <= MAX_POINTS));
                 if total.is_none() {
-                    return Err(err(format!(
+                    return Err(e(format!(
                         "the axes cross to more than {MAX_POINTS} points ({})",
                         values.iter().map(|v| v.len().to_string()).collect::<Vec<_>>().join(" × ")
                     )));
@@ -316,29 +435,30 @@ impl CampaignConfig {
                 out
             }
         };
-        let width = (tuples.len().saturating_sub(1)).to_string().len().max(4);
         let mut points: Vec<PointSpec> = tuples
             .iter()
             .enumerate()
             .map(|(index, t)| PointSpec {
                 index,
-                name: format!("p{index:0width$}"),
+                name: String::new(),
                 settings: t
                     .iter()
-                    .zip(&self.axes)
+                    .zip(self.axes)
                     .zip(&values)
                     .map(|((&k, a), v)| (a.key.clone(), v[k].clone()))
                     .collect(),
                 chain: index,
                 starts_from: None,
+                series: self.name.clone(),
+                series_base: self.base.clone(),
             })
             .collect();
-        if let Some(key) = &self.campaign.stepped {
-            let Some(axis) = self.axes.iter().position(|a| &a.key == key) else {
-                return Err(err(format!("campaign.stepped = `{key}` is not the key of an axis")));
+        if let Some(key) = self.stepped {
+            let Some(axis) = self.axes.iter().position(|a| a.key == key) else {
+                return Err(e(format!("campaign.stepped = `{key}` is not the key of an axis")));
             };
-            if self.campaign.cell != CellKind::PlaneShear || key != "shear.bottom_velocity" {
-                return Err(err(format!(
+            if cell != CellKind::PlaneShear || key != "shear.bottom_velocity" {
+                return Err(e(format!(
                     "campaign.stepped = `{key}`: only the plane-shear cell's shear.bottom_velocity can be stepped"
                 )));
             }
@@ -346,7 +466,7 @@ impl CampaignConfig {
             let mut chains: Vec<(Vec<usize>, usize)> = Vec::new();
             for (p, t) in tuples.iter().enumerate() {
                 let mut other = t.clone();
-                if self.campaign.combine == Combine::Zip {
+                if self.combine == Combine::Zip {
                     other.clear();
                 } else {
                     other.remove(axis);
@@ -365,6 +485,11 @@ impl CampaignConfig {
                 p.starts_from = last[p.chain];
                 last[p.chain] = Some(p.index);
             }
+        }
+        for p in &mut points {
+            p.index += offset;
+            p.chain += offset;
+            p.starts_from = p.starts_from.map(|i| i + offset);
         }
         Ok(points)
     }
@@ -520,6 +645,48 @@ mod tests {
         .points()
         .expect_err("too many");
         assert!(e.0.contains("more than 100000"), "{e}");
+    }
+
+    #[test]
+    fn series_run_one_after_the_other_with_their_own_base() {
+        let c = CampaignConfig::from_toml(
+            r#"
+[campaign]
+cell = "plane-shear"
+stepped = "shear.bottom_velocity"
+[base.control]
+mode = "stress"
+[[series]]
+name = "csl"
+base = { control = { sigma_z = 1e5 } }
+[[series.axis]]
+key = "shear.bottom_velocity"
+values = [0.1, 0.2]
+[[series]]
+name = "volume"
+base = { control = { mode = "volume" } }
+[[series.axis]]
+key = "control.void_ratio"
+values = [0.7, 0.8, 0.9]
+"#,
+            "t",
+        )
+        .expect("parse");
+        let p = c.points().expect("points");
+        assert_eq!(p.len(), 5);
+        assert_eq!(c.axis_keys(), vec!["shear.bottom_velocity".to_string(), "control.void_ratio".into()]);
+        // The stepped key is an axis of the first series only: the second has chains of one.
+        assert_eq!(p[1].starts_from, Some(0));
+        assert!(p[2..].iter().all(|q| q.starts_from.is_none()));
+        let mut base = toml::Table::new();
+        merge_tables(&mut base, &c.base);
+        let t = p[3].config_table(&base).expect("table");
+        assert_eq!(t["control"]["mode"].as_str(), Some("volume"));
+        assert_eq!(p[3].name, "p0003");
+        assert_eq!(p[0].series.as_deref(), Some("csl"));
+        let t = p[0].config_table(&base).expect("table");
+        assert_eq!(t["control"]["sigma_z"].as_float(), Some(1e5));
+        assert_eq!(t["control"]["mode"].as_str(), Some("stress"));
     }
 
     #[test]

@@ -114,9 +114,17 @@ impl PointsTable {
             .collect()
     }
 
-    /// The header: `point`, `status`, the axis keys, the summary keys, `error`.
+    /// Whether the rows come from `[[series]]` (then a `series` column follows `status`).
+    fn has_series(&self) -> bool {
+        self.rows.iter().any(|r| r.spec.series.is_some())
+    }
+
+    /// The header: `point`, `status`, (`series`,) the axis keys, the summary keys, `error`.
     pub fn header(&self) -> Vec<String> {
         let mut h = vec!["point".to_string(), "status".to_string()];
+        if self.has_series() {
+            h.push("series".into());
+        }
         h.extend(self.axis_keys.iter().cloned());
         h.extend(self.summary_columns().into_iter().map(|(k, _)| k));
         h.push("error".into());
@@ -129,6 +137,9 @@ impl PointsTable {
             .iter()
             .map(|r| {
                 let mut row = vec![r.spec.name.clone(), r.status.name().to_string()];
+                if self.has_series() {
+                    row.push(r.spec.series.clone().unwrap_or_default());
+                }
                 for key in &self.axis_keys {
                     row.push(
                         r.spec
@@ -167,6 +178,8 @@ impl PointsTable {
         let text = self.text_rows();
         let cols = self.summary_columns();
         let n_axis = self.axis_keys.len();
+        // Text columns before the axes: point, status (and series).
+        let lead = if self.has_series() { 3 } else { 2 };
         let axis_numeric: Vec<bool> =
             self.axis_keys
                 .iter()
@@ -181,12 +194,12 @@ impl PointsTable {
         let mut fields = Vec::new();
         let mut arrays: Vec<ArrayRef> = Vec::new();
         for (c, name) in header.iter().enumerate() {
-            let kind = if c < 2 || c == header.len() - 1 {
+            let kind = if c < lead || c == header.len() - 1 {
                 Kind::Text
-            } else if c < 2 + n_axis {
-                if axis_numeric[c - 2] { Kind::Number } else { Kind::Text }
+            } else if c < lead + n_axis {
+                if axis_numeric[c - lead] { Kind::Number } else { Kind::Text }
             } else {
-                cols[c - 2 - n_axis].1
+                cols[c - lead - n_axis].1
             };
             let cells = text.iter().map(|r| r[c].as_str());
             let array: ArrayRef = match kind {

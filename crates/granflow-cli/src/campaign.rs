@@ -157,7 +157,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let record = CampaignRecord {
         granflow_version: env!("CARGO_PKG_VERSION").into(),
         cell: cfg.campaign.cell,
-        axis_keys: cfg.axes.iter().map(|a| a.key.clone()).collect(),
+        axis_keys: cfg.axis_keys(),
         base: serde_json::to_value(&base).context("base config")?,
         points,
         shard,
