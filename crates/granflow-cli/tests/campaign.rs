@@ -247,3 +247,42 @@ fn stepped_points_continue_from_the_previous_state() {
     assert!(tb > ta && tb - sb >= ta - 1e-9, "{ta} {tb} {sb}");
     assert_eq!(b["bottom_velocity"].as_f64(), Some(6.0));
 }
+
+/// The stepped case-C series against fresh starts of the same points (docs/campaigns.md,
+/// "Stepped velocities"): the void ratio of each stepped point within 3 standard errors of the
+/// difference of the fresh start's, with fewer engine steps. About 5 minutes on 2 cores:
+/// `cargo test --release -p granflow-cli --test campaign -- --ignored stepped_series_matches_fresh_starts`.
+#[test]
+#[ignore = "long validation: two campaigns of the 912-sphere case-C cell"]
+fn stepped_series_matches_fresh_starts() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/campaigns");
+    let run = |name: &str| -> Vec<serde_json::Value> {
+        let out = d.path().join(name);
+        let o = granflow(&["campaign", s(&dir.join(format!("{name}.toml"))), "--out", s(&out), "--quiet"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (0..3)
+            .map(|i| {
+                let t = std::fs::read_to_string(out.join(format!("points/p000{i}/summary.json")))
+                    .expect("summary");
+                serde_json::from_str(&t).expect("json")
+            })
+            .collect()
+    };
+    let stepped = run("stepped-case-C");
+    let fresh = run("fresh-case-C");
+    let num = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k}"));
+    for i in 1..3 {
+        let (a, b) = (&stepped[i], &fresh[i]);
+        let diff = num(a, "void_ratio") - num(b, "void_ratio");
+        let err = num(a, "void_ratio_err").hypot(num(b, "void_ratio_err"));
+        assert!(
+            diff.abs() < 3.0 * err,
+            "point {i}: e {} vs {} (±{err})",
+            num(a, "void_ratio"),
+            num(b, "void_ratio")
+        );
+        let own = num(a, "steps") - num(&stepped[i - 1], "steps");
+        assert!(own < num(b, "steps"), "point {i}: {own} stepped steps against {} fresh", num(b, "steps"));
+    }
+}
