@@ -353,7 +353,11 @@ pub fn point_covariance_factor(model: &Rheology, p: &DemPoint, floor: f64) -> Re
     let mut c = [ss * ss + floor * floor, 0.0, st * st + floor * floor];
     if se > 0.0 || sv > 0.0 {
         let g = log_stress_sensitivities(model, p.void_ratio.value, p.shear_velocity.value, p.density)?;
-        for (row, s) in [(g[0], se), (g[1], sv)] {
+        // Where the model's slope is not finite (at a discontinuity such as e = e* of Eq. 6.15,
+        // or where a trial set's stresses overflow) the input errors cannot be carried through:
+        // the point keeps the errors of its stresses and the floor.
+        let finite = g.iter().flatten().all(|x| x.is_finite());
+        for (row, s) in [(g[0], se), (g[1], sv)].into_iter().filter(|_| finite) {
             c[0] += row[0] * row[0] * s * s;
             c[1] += row[0] * row[1] * s * s;
             c[2] += row[1] * row[1] * s * s;

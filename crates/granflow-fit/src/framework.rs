@@ -439,10 +439,14 @@ pub struct CslEstimate {
     pub void_ratio_line: StateLine,
     /// The τ – σz fit.
     pub friction_line: FrictionFit,
+    /// Whether λ > 0, as a model's CSL needs (Eq. 6.3a). A flat or rising fitted line is still
+    /// reported, with its error, because it is a measurement: the quasi-static points' e does
+    /// not fall with σz over their range.
+    pub lambda_positive: bool,
 }
 
 impl CslEstimate {
-    /// As the rheology crate's line (for model curves).
+    /// As the rheology crate's line (for model curves; meaningful only when `lambda_positive`).
     pub fn line(&self) -> granflow_rheology::CriticalStateLine {
         granflow_rheology::CriticalStateLine { gamma: self.gamma, lambda: self.lambda, friction: self.mu_cs }
     }
@@ -453,11 +457,11 @@ pub fn fit_critical_state_line(points: &[&DemPoint]) -> Result<CslEstimate, FitE
     let what = "critical state line (quasi-static points)";
     let data: Vec<LineDatum> = points.iter().map(|p| line_datum(p)).collect();
     let line = fit_state_line(&data, what)?;
-    if line.slope.is_nan() || line.slope >= 0.0 {
+    if !line.slope.is_finite() {
         return Err(FitError::OutOfRange {
             field: format!("λ of the {what}"),
             value: -line.slope,
-            expected: "> 0 (e must fall as σz rises along the CSL, Eq. 5.1)".into(),
+            expected: "finite".into(),
         });
     }
     let friction_line = fit_friction(points, what)?;
@@ -469,6 +473,7 @@ pub fn fit_critical_state_line(points: &[&DemPoint]) -> Result<CslEstimate, FitE
         gamma_lambda_covariance: -line.covariance,
         mu_cs: friction_line.mu,
         mu_cs_err: friction_line.mu_err,
+        lambda_positive: line.slope < 0.0,
         void_ratio_line: line,
         friction_line,
     })
