@@ -325,7 +325,8 @@ fn bad_inputs_give_named_errors() {
     let f = fit_framework(&one_stress, &o).expect("fit");
     let e = f.csl.require("critical state line").expect_err("one stress").to_string();
     assert!(e.contains("critical state line") && e.contains("σz spans"), "{e}");
-    // Quasi-static points whose e rises with σz are no CSL.
+    // Quasi-static points whose e rises with σz: the line is reported (a measurement) but
+    // flagged as no model CSL.
     let rising: Vec<DemPoint> = (0..4)
         .map(|k| {
             let s = 10f64.powf(3.0 + k as f64);
@@ -333,8 +334,8 @@ fn bad_inputs_give_named_errors() {
         })
         .collect();
     let f = fit_framework(&rising, &o).expect("fit");
-    let Part::NotFitted(why) = &f.csl else { panic!("rising CSL fitted") };
-    assert!(why.contains("λ"), "{why}");
+    let Part::Fitted(csl) = &f.csl else { panic!("rising CSL not reported") };
+    assert!(!csl.lambda_positive && (csl.lambda + 0.01).abs() < 1e-9, "{}", csl.lambda);
     // Nothing crosses from kinetic theory to departure: the CIBL is missing, and says so.
     assert!(f.cibl.require("CIBL").expect_err("no CIBL").to_string().contains("kinetic theory"));
     assert!(f.not_fitted().iter().any(|(what, _)| what.contains("boundary")));
