@@ -44,6 +44,11 @@ pub struct Args {
     /// `u_hat_err`, `T_hat_err` (dimensionless as in profile.csv; empty cells are skipped).
     #[arg(long)]
     pub compare: Option<PathBuf>,
+    /// A parameter file (the `--params` format of `granflow state`, e.g. the params.toml of
+    /// `granflow fit model`): its keys replace those of the config's `[rheology.params]`
+    /// (applied before `--set`).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
     /// `--set KEY=VALUE` overrides of config keys (e.g. `--set geometry.angle_deg=24`,
     /// `--set rheology.params.beta1.m2=300`).
     #[command(flatten)]
@@ -282,7 +287,26 @@ fn plot(
 
 /// Runs `granflow incline`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let config: InclineConfig = read_config(&args.config, &args.set.set)?;
+    let config: InclineConfig = match &args.params {
+        None => read_config(&args.config, &args.set.set)?,
+        Some(params) => {
+            let shown = args.config.display().to_string();
+            let text = std::fs::read_to_string(&args.config).with_context(|| format!("reading {shown}"))?;
+            let mut table = granflow_config::parse_toml(&text, &shown)?;
+            let ptext = std::fs::read_to_string(params)
+                .with_context(|| format!("--params: reading {}", params.display()))?;
+            let patch = granflow_config::parse_toml(&ptext, &params.display().to_string())?;
+            let mut over = toml::Table::new();
+            granflow_config::set_path(
+                &mut over,
+                &["rheology".to_string(), "params".to_string()],
+                toml::Value::Table(patch),
+            )?;
+            granflow_campaign::merge_tables(&mut table, &over);
+            granflow_config::apply_sets(&mut table, &args.set.set)?;
+            granflow_config::from_table(table, &format!("{shown} with --params {}", params.display()))?
+        }
+    };
     let (problem, options) = config.problem().with_context(|| format!("{}", args.config.display()))?;
     let compare = match &args.compare {
         Some(p) => Some(read_columns(p, &COMPARE_COLUMNS)?),
@@ -549,6 +573,7 @@ wall_friction_angle_deg = 22.5
             config: cfg.clone(),
             out: out.clone(),
             compare: Some(compare),
+            params: None,
             set: SetArgs::default(),
             force: false,
         })
@@ -580,8 +605,15 @@ wall_friction_angle_deg = 22.5
         std::fs::write(&cfg, capped).expect("write");
         let err = format!(
             "{:#}",
-            run(Args { config: cfg, out: out.clone(), compare: None, set: SetArgs::default(), force: true })
-                .unwrap_err()
+            run(Args {
+                config: cfg,
+                out: out.clone(),
+                compare: None,
+                params: None,
+                set: SetArgs::default(),
+                force: true
+            })
+            .unwrap_err()
         );
         assert!(err.contains("no converged solution") && err.contains("max-iterations"), "{err}");
         assert!(!out.join("profile.csv").exists() && !out.join("profiles.png").exists());
@@ -603,6 +635,7 @@ wall_friction_angle_deg = 22.5
             config: cfg.clone(),
             out: out.clone(),
             compare: None,
+            params: None,
             set: SetArgs::default(),
             force: false,
         })
@@ -610,12 +643,47 @@ wall_friction_angle_deg = 22.5
         let again = format!("{GOOD}\n[solver]\ninitial_guess = \"first/profile.csv\"\n");
         std::fs::write(&cfg, again).expect("write");
         let out2 = dir.path().join("second");
-        run(Args { config: cfg, out: out2.clone(), compare: None, set: SetArgs::default(), force: false })
-            .expect("second run");
+        run(Args {
+            config: cfg,
+            out: out2.clone(),
+            compare: None,
+            params: None,
+            set: SetArgs::default(),
+            force: false,
+        })
+        .expect("second run");
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out2.join("summary.json")).expect("json"))
                 .expect("json");
         assert_eq!(s["automatic_guess"], false);
         assert!(s["iterations"].as_u64().unwrap() <= 1);
+    }
+
+    /// `--params FILE` (e.g. a fitted params.toml) equals the same keys under
+    /// `[rheology.params]` given by `--set`, and an unknown key in it is named.
+    #[test]
+    fn params_file_equals_the_same_keys_set_in_the_config() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let cfg = dir.path().join("case.toml");
+        std::fs::write(&cfg, GOOD).expect("write");
+        let params = dir.path().join("params.toml");
+        std::fs::write(&params, "source = \"a test\"\n[beta1]\nm2 = 300.0\n").expect("write");
+        let go = |out: &str, params: Option<PathBuf>, set: Vec<String>| {
+            run(Args {
+                config: cfg.clone(),
+                out: dir.path().join(out),
+                compare: None,
+                params,
+                set: SetArgs { set },
+                force: false,
+            })
+        };
+        go("a", Some(params.clone()), vec![]).expect("--params");
+        go("b", None, vec!["rheology.params.beta1.m2=300".into()]).expect("--set");
+        let read = |o: &str| std::fs::read(dir.path().join(o).join("profile.csv")).expect("profile");
+        assert_eq!(read("a"), read("b"));
+        std::fs::write(&params, "[beta1]\nm22 = 300.0\n").expect("write");
+        let e = go("c", Some(params), vec![]).expect_err("unknown key");
+        assert!(format!("{e:#}").contains("m22"), "{e:#}");
     }
 }
