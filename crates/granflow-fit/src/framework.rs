@@ -818,8 +818,19 @@ fn check_point(p: &DemPoint) -> Result<(), FitError> {
 }
 
 /// Groups point indices by γ̇d: sorted by γ̇d, a point joins the current group when
-/// γ̇d ≤ (1 + tol)·γ̇d_min of the group (γ̇d = 0 only joins zeros).
+/// γ̇d ≤ (1 + tol)·γ̇d_min of the group (γ̇d = 0 only joins zeros). When every point has a
+/// [`DemPoint::group_value`] (a chosen column, such as the prescribed wall velocity), points
+/// with equal values form a group instead.
 fn group_by_shear_velocity(points: &[DemPoint], tol: f64) -> Vec<Vec<usize>> {
+    if !points.is_empty() && points.iter().all(|p| p.group_value.is_some()) {
+        let mut values: Vec<f64> = points.iter().filter_map(|p| p.group_value).collect();
+        values.sort_by(f64::total_cmp);
+        values.dedup();
+        return values
+            .iter()
+            .map(|v| (0..points.len()).filter(|&i| points[i].group_value == Some(*v)).collect())
+            .collect();
+    }
     let mut order: Vec<usize> = (0..points.len()).collect();
     order.sort_by(|&a, &b| points[a].shear_velocity.value.total_cmp(&points[b].shear_velocity.value));
     let mut groups: Vec<Vec<usize>> = Vec::new();
@@ -1035,6 +1046,7 @@ mod tests {
             density: 1095.0,
             granular_temperature: None,
             steady_state_found: true,
+            group_value: None,
         }
     }
 

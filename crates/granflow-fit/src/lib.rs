@@ -9,4 +9,4 @@ pub mod calibrate;
 pub mod framework;
 pub mod points;
 
-pub use points::{DemPoint, FitError, parse_points_csv};
+pub use points::{DemPoint, FitError, parse_points_csv, parse_points_csv_grouped};

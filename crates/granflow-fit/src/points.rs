@@ -99,6 +99,10 @@ pub struct DemPoint {
     pub granular_temperature: Option<Measured>,
     /// Whether the cell's drift test found a steady state (`true` when the column is missing).
     pub steady_state_found: bool,
+    /// The value of the column the framework's γ̇d groups are formed by, when one is chosen
+    /// ([`parse_points_csv_grouped`]; e.g. the prescribed `shear.bottom_velocity` of a
+    /// campaign): points with equal values form one supercritical state line.
+    pub group_value: Option<f64>,
 }
 
 impl DemPoint {
@@ -125,10 +129,24 @@ impl DemPoint {
 /// `steady_state_found`, `status` (rows whose status is not `done` are skipped: a campaign's
 /// unfinished or failed points). Errors name the row and column of a missing or bad value.
 pub fn parse_points_csv(text: &str) -> Result<Vec<DemPoint>, FitError> {
+    parse_points_csv_grouped(text, None)
+}
+
+/// As [`parse_points_csv`], with each point's [`DemPoint::group_value`] read from the column
+/// `group_column` (a number in every row that is used).
+pub fn parse_points_csv_grouped(text: &str, group_column: Option<&str>) -> Result<Vec<DemPoint>, FitError> {
     let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
     let header: Vec<String> =
         reader.headers().map_err(|e| FitError::Table(e.to_string()))?.iter().map(str::to_string).collect();
     let col: HashMap<&str, usize> = header.iter().enumerate().map(|(i, h)| (h.as_str(), i)).collect();
+    if let Some(g) = group_column
+        && !col.contains_key(g)
+    {
+        return Err(FitError::Table(format!(
+            "no column `{g}` to group by (the columns are: {})",
+            header.join(", ")
+        )));
+    }
     for req in ["void_ratio", "sigma_z", "tau_xz", "shear_velocity", "diameter", "density"] {
         if !col.contains_key(req) {
             return Err(FitError::Table(format!(
@@ -219,6 +237,12 @@ pub fn parse_points_csv(text: &str) -> Result<Vec<DemPoint>, FitError> {
             density,
             granular_temperature,
             steady_state_found,
+            group_value: match group_column {
+                Some(g) => Some(
+                    number(g)?.ok_or_else(|| FitError::Table(format!("row {row}: column `{g}` is empty")))?,
+                ),
+                None => None,
+            },
         });
     }
     Ok(points)

@@ -56,6 +56,7 @@ fn synthetic(model: &Rheology, states: &[(f64, f64)], noise: Option<f64>, seed: 
             density: DENSITY,
             granular_temperature: None,
             steady_state_found: true,
+            group_value: None,
         });
     }
     points

@@ -62,6 +62,7 @@ fn point(
         density: RHO,
         granular_temperature: None,
         steady_state_found: true,
+        group_value: None,
     }
 }
 

@@ -16,7 +16,7 @@ use granflow_fit::framework::{
     DEFAULT_GROUP_TOLERANCE, DEFAULT_KINETIC_TOLERANCE, DEFAULT_QUASI_STATIC_INERTIAL_NUMBER, FrameworkFit,
     FrameworkOptions, Part, THESIS_KINETIC, fit_framework, kinetic_normal_stress, kinetic_shear_stress,
 };
-use granflow_fit::{DemPoint, parse_points_csv};
+use granflow_fit::{DemPoint, parse_points_csv_grouped};
 use granflow_plot::{Figure, Legend, Marker, Panel, Scale, Series};
 use granflow_rheology::{KineticParams, ModelKind, Rheology};
 use serde_json::{Value, json};
@@ -48,6 +48,11 @@ pub struct Args {
     /// Points whose γ̇d exceeds a group's smallest by at most this fraction join the group.
     #[arg(long, default_value_t = DEFAULT_GROUP_TOLERANCE, value_name = "FRACTION", allow_negative_numbers = true)]
     pub group_tolerance: f64,
+    /// Form the γ̇d groups (one supercritical state line each) by equal values of this column
+    /// instead of by measured γ̇d, e.g. `shear.bottom_velocity` of a campaign whose points at one
+    /// prescribed wall velocity have measured γ̇d that differ with e or σz.
+    #[arg(long, value_name = "COLUMN")]
+    pub group_by: Option<String>,
     /// v_s^m of the kinetic theory of the departure test (thesis Fig. 5.2b, Table 6.1).
     #[arg(long, default_value_t = THESIS_KINETIC.max_solid_fraction, value_name = "VSM", allow_negative_numbers = true)]
     pub max_solid_fraction: f64,
@@ -119,7 +124,8 @@ fn preset_model(args: &Args, points: &[DemPoint]) -> anyhow::Result<Option<(Stri
 pub fn write_fit(args: &Args) -> anyhow::Result<(String, Vec<(String, String)>)> {
     let text = std::fs::read_to_string(&args.points)
         .with_context(|| format!("reading points table {}", args.points.display()))?;
-    let points = parse_points_csv(&text).with_context(|| format!("reading {}", args.points.display()))?;
+    let points = parse_points_csv_grouped(&text, args.group_by.as_deref())
+        .with_context(|| format!("reading {}", args.points.display()))?;
     let options = FrameworkOptions {
         quasi_static_inertial_number: args.quasi_static_inertial_number,
         kinetic: KineticParams { max_solid_fraction: args.max_solid_fraction, restitution: args.restitution },
