@@ -12,6 +12,11 @@
 //!   plane-shear`), advanced in chunks with the GIL released so that Python can report progress,
 //!   with checkpoints that the command-line tool can resume and the other way round; `Chute`,
 //!   the inclined chute of thesis Sec. 3.4, the same way.
+//! - `fit_framework` and `fit_model`: the extended critical-state framework and a model's
+//!   parameters fitted to a points table (`granflow_fit`, the schema of `granflow fit framework`
+//!   and `granflow fit model`), returning the JSON of `framework.json` and `fit.json`.
+//! - `campaign_points`: a campaign file expanded to its points, each with its full cell config
+//!   (`granflow_campaign`, as `granflow campaign` writes `points/<name>.toml`).
 //!
 //! Configs cross the boundary as JSON text (a dict) or TOML text (a file), read by
 //! `granflow-config` into the library schema; structured results cross as JSON text that the
@@ -605,6 +610,425 @@ cell_class!(
     }
 );
 
+/// A structured value as JSON, without the panic of `json!` on a value that cannot be one.
+fn json_value(value: &impl serde::Serialize) -> PyResult<serde_json::Value> {
+    serde_json::to_value(value).map_err(|e| PyRuntimeError::new_err(format!("serialising a result: {e}")))
+}
+
+/// Reads the text of a points table; errors name `source` (the file, or `points table`).
+fn read_points(text: &str, source: &str) -> PyResult<Vec<granflow_fit::DemPoint>> {
+    granflow_fit::parse_points_csv(text).map_err(|e| value_error(format!("{source}: {e}")))
+}
+
+/// Checks that an option is a finite number, naming it.
+fn check_finite(name: &str, value: f64) -> PyResult<()> {
+    if value.is_finite() { Ok(()) } else { Err(value_error(format!("{name} = {value} is not finite"))) }
+}
+
+/// The defaults of `fit_framework`'s options (those of `granflow fit framework`), for the
+/// Python signature.
+fn framework_defaults() -> Vec<(&'static str, f64)> {
+    use granflow_fit::framework::{
+        DEFAULT_GROUP_TOLERANCE, DEFAULT_KINETIC_TOLERANCE, DEFAULT_QUASI_STATIC_INERTIAL_NUMBER,
+        THESIS_KINETIC,
+    };
+    vec![
+        ("quasi_static_inertial_number", DEFAULT_QUASI_STATIC_INERTIAL_NUMBER),
+        ("kinetic_tolerance", DEFAULT_KINETIC_TOLERANCE),
+        ("group_tolerance", DEFAULT_GROUP_TOLERANCE),
+        ("max_solid_fraction", THESIS_KINETIC.max_solid_fraction),
+        ("restitution", THESIS_KINETIC.restitution),
+    ]
+}
+
+/// A fitted part as `framework.json` has it: the fit, or `null` (the reason is in `not_fitted`).
+fn part_json<T: serde::Serialize>(p: &granflow_fit::framework::Part<T>) -> PyResult<serde_json::Value> {
+    match p {
+        granflow_fit::framework::Part::Fitted(t) => json_value(t),
+        granflow_fit::framework::Part::NotFitted(_) => Ok(serde_json::Value::Null),
+    }
+}
+
+/// Fits the extended critical-state framework of thesis Ch. 5 to the points table `text`
+/// (`source`: its file, or None for text), with the options of `granflow fit framework`, with
+/// the GIL released. Returns the JSON of `framework.json` (`files` empty and `model` null: this
+/// writes nothing and draws no model) plus `points`, every point's classification (the rows of
+/// the command's `points.csv`). With `strict`, a part that could not be fitted is a ValueError.
+#[pyfunction]
+#[pyo3(signature = (
+    text,
+    source,
+    quasi_static_inertial_number,
+    kinetic_tolerance,
+    group_tolerance,
+    max_solid_fraction,
+    restitution,
+    strict
+))]
+#[allow(clippy::too_many_arguments)]
+fn fit_framework(
+    py: Python<'_>,
+    text: &str,
+    source: Option<String>,
+    quasi_static_inertial_number: f64,
+    kinetic_tolerance: f64,
+    group_tolerance: f64,
+    max_solid_fraction: f64,
+    restitution: f64,
+    strict: bool,
+) -> PyResult<String> {
+    use granflow_fit::framework::FrameworkOptions;
+    use serde_json::json;
+    let shown = source.clone().unwrap_or_else(|| "points table".into());
+    let points = read_points(text, &shown)?;
+    let options = FrameworkOptions {
+        quasi_static_inertial_number,
+        kinetic: granflow_rheology::KineticParams { max_solid_fraction, restitution },
+        kinetic_tolerance,
+        group_tolerance,
+    };
+    // The options first, by the names of the Python call (`kinetic` is the library's table).
+    options.validate().map_err(|e| match e {
+        granflow_fit::FitError::OutOfRange { field, value, expected } => value_error(format!(
+            "{} = {value} is out of range: {expected}",
+            field.trim_start_matches("kinetic.")
+        )),
+        other => value_error(other),
+    })?;
+    let fit = py
+        .detach(|| granflow_fit::framework::fit_framework(&points, &options))
+        .map_err(|e| value_error(format!("{shown}: {e}")))?;
+    let missing = fit.not_fitted();
+    if strict && !missing.is_empty() {
+        let list: Vec<String> = missing.iter().map(|(w, r)| format!("{w}: {r}")).collect();
+        return Err(value_error(format!(
+            "strict: {} part(s) of the framework could not be fitted to {shown}: {}",
+            missing.len(),
+            list.join("; ")
+        )));
+    }
+    let groups = fit
+        .groups
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            Ok(json!({
+                "group": i,
+                "shear_velocity": g.shear_velocity,
+                "shear_velocity_range": [g.shear_velocity_range.0, g.shear_velocity_range.1],
+                "points": g.points.len(),
+                "line": part_json(&g.line)?,
+            }))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    to_json(&json!({
+        "points_file": source,
+        "criterion": fit.criterion,
+        "options": json_value(&fit.options)?,
+        "counts": json_value(&fit.counts)?,
+        "csl": part_json(&fit.csl)?,
+        "supercritical_lines": groups,
+        "boundary_points": json_value(&fit.boundary_points)?,
+        "cibl": part_json(&fit.cibl)?,
+        "not_fitted": missing.iter().map(|(w, r)| json!({"part": w, "reason": r})).collect::<Vec<_>>(),
+        "model": serde_json::Value::Null,
+        "files": Vec::<String>::new(),
+        "points": json_value(&fit.points)?,
+    }))
+}
+
+/// The default preset of a model in `granflow fit model`: the thesis's set for it (Tables
+/// 6.1–6.3) or Jop et al. (2006).
+fn default_fit_preset(kind: ModelKind) -> &'static str {
+    match kind {
+        ModelKind::StressCoefficient => "table-6.3",
+        ModelKind::Savage1982 | ModelKind::Louge2003 => "table-6.1",
+        ModelKind::Savage1998 => "table-6.2",
+        ModelKind::MuI => "jop-2006",
+    }
+}
+
+/// A named preset; the error names the argument.
+fn named_preset(name: &str, argument: &str) -> PyResult<granflow_rheology::ParameterSet> {
+    granflow_rheology::presets::preset(name).ok_or_else(|| {
+        value_error(format!(
+            "{argument}: unknown preset `{name}`; valid presets: {}",
+            granflow_rheology::presets::PRESET_NAMES.join(", ")
+        ))
+    })
+}
+
+/// The fitted parameters as a `--params` file (the `params.toml` of `granflow fit model`):
+/// every parameter the model reads, so that the file gives the fitted model on any preset that
+/// builds it.
+fn fitted_params_patch(
+    kind: ModelKind,
+    set: &granflow_rheology::ParameterSet,
+    source: String,
+) -> ParameterPatch {
+    use granflow_rheology::patch::{Beta1Patch, CriticalStatePatch, MuIPatch};
+    let csl = set.critical_state;
+    let full_csl = Some(CriticalStatePatch {
+        gamma: Some(csl.gamma),
+        lambda: Some(csl.lambda),
+        friction: Some(csl.friction),
+        friction_angle_deg: None,
+    });
+    let mut p = ParameterPatch { source: Some(source), ..ParameterPatch::default() };
+    match kind {
+        ModelKind::StressCoefficient => {
+            p.max_solid_fraction = Some(set.max_solid_fraction);
+            p.restitution = set.restitution;
+            p.random_loose_void_ratio = set.random_loose_void_ratio;
+            p.quasi_static_inertial_number = set.quasi_static_inertial_number;
+            p.critical_state = full_csl;
+            p.beta1 = set.beta1.map(|b| Beta1Patch {
+                m1: Some(b.m1),
+                m2: Some(b.m2),
+                m3: Some(b.m3),
+                m4: Some(b.m4),
+                m5: Some(b.m5),
+            });
+        }
+        ModelKind::Savage1982 | ModelKind::Louge2003 => {
+            p.max_solid_fraction = Some(set.max_solid_fraction);
+            p.restitution = set.restitution;
+            p.critical_state = full_csl;
+        }
+        ModelKind::Savage1998 => {
+            p.max_solid_fraction = Some(set.max_solid_fraction);
+            p.ad_product = Some(set.ad_product.unwrap_or(csl.friction.powi(2)));
+            p.critical_state = Some(CriticalStatePatch {
+                gamma: Some(csl.gamma),
+                lambda: Some(csl.lambda),
+                ..CriticalStatePatch::default()
+            });
+        }
+        ModelKind::MuI => {
+            p.mu_i = set.mu_i.map(|m| MuIPatch {
+                static_friction: Some(m.static_friction),
+                limit_friction: Some(m.limit_friction),
+                reference_inertial_number: Some(m.reference_inertial_number),
+                max_solid_fraction: Some(m.max_solid_fraction),
+                min_solid_fraction: Some(m.min_solid_fraction),
+            });
+        }
+    }
+    p
+}
+
+/// The keys of `fit.json` (`granflow fit model`), plus the `params.toml` text.
+#[derive(serde::Serialize)]
+struct FitModelSummary<'a> {
+    command: &'static str,
+    points_file: Option<String>,
+    model: &'static str,
+    preset: &'a str,
+    params: Option<String>,
+    skipped_unsteady_points: Vec<String>,
+    relative_error_floor: f64,
+    #[serde(flatten)]
+    calibration: &'a granflow_fit::calibrate::Calibration,
+    files: Vec<String>,
+    params_toml: String,
+}
+
+/// Fits `model`'s parameters to the points table `text` (`source`: its file, or None) by
+/// weighted nonlinear least squares, as `granflow fit model`, with the GIL released.
+///
+/// `preset` gives the start values and the reference (default: the model's thesis set);
+/// `params_json` (a JSON object with the keys of a `--params` file; `params_source` names it)
+/// overrides the start values; `fixed` are (key, value or None for the start value), `freed` keys
+/// freed beyond the defaults, `bounds` (key, lower, upper); `reference` a preset name or
+/// `"none"` (default: the preset). Returns the JSON of `fit.json` (`files` empty) with
+/// `params_toml`, the text of `params.toml`.
+#[pyfunction]
+#[pyo3(signature = (
+    text,
+    source,
+    model,
+    preset,
+    params_json,
+    params_source,
+    fixed,
+    freed,
+    bounds,
+    reference,
+    random_starts,
+    seed,
+    error_floor,
+    include_unsteady
+))]
+#[allow(clippy::too_many_arguments)]
+fn fit_model(
+    py: Python<'_>,
+    text: &str,
+    source: Option<String>,
+    model: &str,
+    preset: Option<String>,
+    params_json: Option<&str>,
+    params_source: Option<String>,
+    fixed: Vec<(String, Option<f64>)>,
+    freed: Vec<String>,
+    bounds: Vec<(String, f64, f64)>,
+    reference: Option<String>,
+    random_starts: usize,
+    seed: u64,
+    error_floor: f64,
+    include_unsteady: bool,
+) -> PyResult<String> {
+    use granflow_fit::calibrate::{FitOptions, ParameterChoice, calibrate};
+    let kind: ModelKind = model.parse().map_err(|e| value_error(format!("model: {e}")))?;
+    let preset_name = preset.unwrap_or_else(|| default_fit_preset(kind).to_string());
+    let mut start = named_preset(&preset_name, "preset")?;
+    if let Some(json) = params_json {
+        let shown = params_source.clone().unwrap_or_else(|| "params".into());
+        let patch: ParameterPatch = read_schema(json, "json", &shown, &[])?;
+        patch.apply(&mut start, &preset_name).map_err(|e| value_error(format!("{shown}: {e}")))?;
+    }
+    let reference_name = reference.unwrap_or_else(|| preset_name.clone());
+    let reference = match reference_name.as_str() {
+        "none" => None,
+        name => Some((name.to_string(), named_preset(name, "reference")?)),
+    };
+    if let Some((name, set)) = &reference {
+        set.build(kind)
+            .map_err(|e| value_error(format!("reference: preset {name} does not build model {kind}: {e}")))?;
+    }
+    check_finite("error_floor", error_floor)?;
+    if error_floor < 0.0 {
+        return Err(value_error(format!("error_floor = {error_floor} is out of range: ≥ 0")));
+    }
+    for (key, value) in &fixed {
+        if let Some(v) = value {
+            check_finite(&format!("fix[{key}]"), *v)?;
+        }
+    }
+    for (key, lo, hi) in &bounds {
+        check_finite(&format!("bounds[{key}] lower"), *lo)?;
+        check_finite(&format!("bounds[{key}] upper"), *hi)?;
+    }
+    let options = FitOptions {
+        fixed,
+        freed,
+        bounds,
+        random_starts,
+        seed,
+        relative_error_floor: error_floor,
+        ..FitOptions::default()
+    };
+    let choice = ParameterChoice::new(kind, &start, &options).map_err(|e| {
+        value_error(format!("choosing the parameters of {kind} (start: preset {preset_name}): {e}"))
+    })?;
+    let shown = source.clone().unwrap_or_else(|| "points table".into());
+    let all = read_points(text, &shown)?;
+    let (points, unsteady): (Vec<_>, Vec<_>) =
+        all.into_iter().partition(|p| p.steady_state_found || include_unsteady);
+    let fit = py
+        .detach(|| calibrate(&points, &choice, reference.as_ref().map(|(n, s)| (n.as_str(), s)), &options))
+        .map_err(|e| match e {
+            granflow_fit::FitError::NoFit { .. } => {
+                PyRuntimeError::new_err(format!("fitting {kind} to {shown}: {e}"))
+            }
+            other => value_error(format!("fitting {kind} to {shown}: {other}")),
+        })?;
+    let patch = fitted_params_patch(
+        kind,
+        &fit.parameter_set,
+        format!("granflow.fit_model(model={kind}) of {shown} (start: preset {preset_name})"),
+    );
+    let mut params_toml = format!(
+        "# {kind} parameters fitted by `granflow.fit_model` to {shown}.\n# Use: granflow state --model \
+         {kind} --preset {preset_name} --params params.toml …, or granflow.Model(\"{kind}\", \
+         \"{preset_name}\", params=<this text>)\n"
+    );
+    params_toml.push_str(
+        &toml::to_string(&patch)
+            .map_err(|e| PyRuntimeError::new_err(format!("serialising the params TOML: {e}")))?,
+    );
+    to_json(&FitModelSummary {
+        command: "fit model",
+        points_file: source,
+        model: kind.name(),
+        preset: &preset_name,
+        params: params_json.map(|_| params_source.unwrap_or_else(|| "params".into())),
+        skipped_unsteady_points: unsteady.iter().map(|p| p.name.clone()).collect(),
+        relative_error_floor: error_floor,
+        calibration: &fit,
+        files: Vec::new(),
+        params_toml,
+    })
+}
+
+/// The defaults of `fit_model`'s numeric options (those of `granflow fit model`), for the
+/// Python signature: `random_starts`, `seed`, `error_floor`.
+fn fit_model_defaults() -> (usize, u64, f64) {
+    let o = granflow_fit::calibrate::FitOptions::default();
+    (o.random_starts, o.seed, o.relative_error_floor)
+}
+
+/// A TOML text (a `--params` file, a config) as the JSON of its table, so that Python can merge
+/// keyword overrides into it; errors name `source` and the line.
+#[pyfunction]
+fn toml_to_json(text: &str, source: &str) -> PyResult<String> {
+    to_json(&granflow_config::parse_toml(text, source).map_err(value_error)?)
+}
+
+/// Expands a campaign (`format` `"toml"`: a file's text, or `"json"`: a dict; `source` names it)
+/// to its points, as `granflow campaign` does before it runs anything: the base config is the
+/// file `campaign.base_config` (relative to `base_dir`) with `[base]` merged in; each point's
+/// config adds its series's base and its axis values, and is checked against the cell's schema.
+/// Returns a JSON list, one object a point: `name`, `index`, `series` (or null), `chain`,
+/// `starts_from` (index or null), `settings` (a list of [key, value] in axis order), `cell` and
+/// `config` (the full config table).
+#[pyfunction]
+fn campaign_points(text: &str, format: &str, source: &str, base_dir: PathBuf) -> PyResult<String> {
+    use granflow_campaign::{CampaignConfig, CellKind, merge_tables};
+    use serde_json::json;
+    let cfg: CampaignConfig = read_schema(text, format, source, &[])?;
+    let mut base = match &cfg.campaign.base_config {
+        Some(rel) => {
+            let p = base_dir.join(rel);
+            let t = std::fs::read_to_string(&p).map_err(|e| {
+                value_error(format!("{source}: campaign.base_config: reading {}: {e}", p.display()))
+            })?;
+            granflow_config::parse_toml(&t, &p.display().to_string())
+                .map_err(|e| value_error(format!("{source}: campaign.base_config: {e}")))?
+        }
+        None => toml::Table::new(),
+    };
+    merge_tables(&mut base, &cfg.base);
+    let points = cfg.points().map_err(|e| value_error(format!("{source}: {e}")))?;
+    let mut out = Vec::with_capacity(points.len());
+    for p in &points {
+        let table = p.config_table(&base).map_err(|e| value_error(format!("{source}: {e}")))?;
+        let shown = format!("{source}: point {}", p.name);
+        match cfg.campaign.cell {
+            CellKind::PlaneShear => {
+                let c: PlaneShearConfig =
+                    granflow_config::from_table(table.clone(), &shown).map_err(value_error)?;
+                c.validate().map_err(|e| value_error(format!("{shown}: {e}")))?;
+            }
+            CellKind::Chute => {
+                let c: granflow_cells::chute::ChuteConfig =
+                    granflow_config::from_table(table.clone(), &shown).map_err(value_error)?;
+                c.validate().map_err(|e| value_error(format!("{shown}: {e}")))?;
+            }
+        }
+        out.push(json!({
+            "name": p.name,
+            "index": p.index,
+            "series": p.series,
+            "chain": p.chain,
+            "starts_from": p.starts_from,
+            "settings": json_value(&p.settings)?,
+            "cell": cfg.campaign.cell.name(),
+            "config": json_value(&table)?,
+        }));
+    }
+    to_json(&out)
+}
+
 /// The names of the parameter presets.
 #[pyfunction]
 fn presets() -> Vec<&'static str> {
@@ -626,6 +1050,21 @@ fn _granflow(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(incline, m)?)?;
     m.add_function(wrap_pyfunction!(presets, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_framework, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_model, m)?)?;
+    m.add_function(wrap_pyfunction!(toml_to_json, m)?)?;
+    m.add_function(wrap_pyfunction!(campaign_points, m)?)?;
+    let defaults = PyDict::new(m.py());
+    for (name, value) in framework_defaults() {
+        defaults.set_item(name, value)?;
+    }
+    m.add("FRAMEWORK_DEFAULTS", defaults)?;
+    let (random_starts, seed, error_floor) = fit_model_defaults();
+    let defaults = PyDict::new(m.py());
+    defaults.set_item("random_starts", random_starts)?;
+    defaults.set_item("seed", seed)?;
+    defaults.set_item("error_floor", error_floor)?;
+    m.add("FIT_MODEL_DEFAULTS", defaults)?;
     m.add("STATE_ARRAYS", STATE_ARRAYS.to_vec())?;
     Ok(())
 }

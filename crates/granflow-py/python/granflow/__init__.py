@@ -1,10 +1,12 @@
 """granflow: dry granular flow from quasi-static to collisional, from Python.
 
 The constitutive models of the thesis *High Stress Flow Behaviour and Constitutive Modeling of
-Dry Granular Materials* (Ch. 6), the steady inclined-flow solver (Sec. 6.4) and the DEM
-plane-shear cell (Sec. 3.2). Every function is a thin layer over the Rust library types that the
-``granflow`` command-line tool uses, so both give the same numbers for the same inputs; configs
-have the same keys as the tool's TOML files (docs/configuration.md of the repository).
+Dry Granular Materials* (Ch. 6), the steady inclined-flow solver (Sec. 6.4), the DEM cells
+(Sec. 3.2, 3.4), the critical-state framework and model parameters fitted to DEM points (Ch. 5,
+Sec. 6.3) and the points of experiment campaigns. Every function is a thin layer over the Rust
+library types that the ``granflow`` command-line tool uses, so both give the same numbers for the
+same inputs; configs have the same keys as the tool's TOML files (docs/configuration.md of the
+repository).
 
 Quantities are SI: void ratio ``e`` (dimensionless), shear velocity ``gd`` = γ̇d in m/s,
 stresses in Pa, temperature T in m²/s², density in kg/m³, diameter in m.
@@ -33,7 +35,10 @@ __all__ = [
     "PlaneShearCell",
     "ChuteCell",
     "ChuteResult",
+    "campaign_points",
     "chute",
+    "fit_framework",
+    "fit_model",
     "framework",
     "incline",
     "plane_shear",
@@ -124,9 +129,11 @@ class Model:
         Particle density ρ in kg/m³ (default 1095, the thesis's beads).
     diameter : float, optional
         Particle diameter d in m (default 0.04); states depend on γ̇d only, d converts it to γ̇.
-    params : dict, optional
+    params : dict, str or path, optional
         Parameter overrides with the keys of a ``--params`` file, nested or dotted
-        (``{"beta1": {"m2": 300}}`` or ``{"beta1.m2": 300}``).
+        (``{"beta1": {"m2": 300}}`` or ``{"beta1.m2": 300}``), or such a TOML file: its text (a
+        ``str`` with a line break or ``=``, e.g. the ``params_toml`` of :func:`fit_model`) or
+        its path.
     **overrides
         The same as ``params``, as keywords (``restitution=0.75``,
         ``critical_state={"friction": 0.4}``).
@@ -145,10 +152,16 @@ class Model:
         *,
         density: float = 1095.0,
         diameter: float = 0.04,
-        params: Optional[Mapping[str, Any]] = None,
+        params: Union[Mapping[str, Any], str, "os.PathLike[str]", None] = None,
         **overrides: Any,
     ) -> None:
-        merged = _nest({**(params or {}), **overrides})
+        base, _ = _params(params)
+        merged = _nest(base)
+        for key, value in _nest(overrides).items():
+            if isinstance(value, dict) and isinstance(merged.get(key), dict):
+                merged[key] = {**merged[key], **value}
+            else:
+                merged[key] = value
         self._native = _granflow.Model(kind, preset, json.dumps(_plain(merged)), float(density), float(diameter))
 
     def __repr__(self) -> str:
@@ -550,3 +563,327 @@ def chute(
     ts_cols = dict(cell.timeseries())
     ts_cols["phase"] = np.asarray(ts_cols["phase"], dtype=object)
     return ChuteResult(summary=summary, profile=profile, timeseries=ts_cols)
+
+
+# ---------------------------------------------------------------------------------------------
+# Fits and campaigns
+
+
+#: A file path (a str or an ``os.PathLike``).
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def _text_or_path(value: Any, what: str, toml: bool) -> tuple:
+    """(text, source) of ``value``: text given as a str, or a file's text and path.
+
+    An ``os.PathLike`` is a path. A ``str`` that holds a line break is the text itself (a table
+    or a TOML file always has one), as is, for TOML, a one-line ``str`` with ``=`` that names no
+    file; any other ``str`` is a path. ``source`` is the path, or None for text.
+    """
+    if isinstance(value, (bytes, bytearray)):
+        raise ValueError(f"{what}: give the text as str or a path, not bytes")
+    if isinstance(value, str) and ("\n" in value or (toml and "=" in value and not os.path.exists(value))):
+        return value, None
+    if not isinstance(value, (str, os.PathLike)):
+        raise ValueError(f"{what}: expected the text, a path or (where allowed) a dict, not {type(value).__name__}")
+    path = os.fspath(value)
+    with open(path, encoding="utf-8") as f:
+        return f.read(), str(path)
+
+
+def _number(name: str, value: Any) -> float:
+    """``value`` as a float; a ValueError naming ``name`` when it is not a number."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise ValueError(f"{name}: expected a number, not {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, not {value!r}") from None
+
+
+def _count(name: str, value: Any, upper: int) -> int:
+    """``value`` as an int in [0, upper]; a ValueError naming ``name`` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name}: expected a whole number, not {value!r}")
+    if not 0 <= int(value) <= upper:
+        raise ValueError(f"{name} = {value} is out of range: 0 … {upper}")
+    return int(value)
+
+
+def _keys(name: str, value: Any) -> List[str]:
+    """A key or an iterable of keys as a list of str."""
+    if value is None:
+        return []
+    if isinstance(value, str):
+        return [value]
+    out = list(value)
+    for k in out:
+        if not isinstance(k, str):
+            raise ValueError(f"{name}: expected parameter keys (str), not {k!r}")
+    return out
+
+
+def _params(params: Any) -> tuple:
+    """(nested dict, source) of parameter overrides: a dict (nested or dotted keys; source
+    ``"params dict"``), or a ``--params`` TOML file given as its text or its path (the
+    ``params_toml`` of :func:`fit_model`; source the path or ``"params TOML text"``)."""
+    if params is None:
+        return {}, None
+    if isinstance(params, Mapping):
+        return _nest(params), "params dict"
+    text, path = _text_or_path(params, "params", toml=True)
+    source = path or "params TOML text"
+    return json.loads(_granflow.toml_to_json(text, source)), source
+
+
+_FRAMEWORK = _granflow.FRAMEWORK_DEFAULTS
+_FIT = _granflow.FIT_MODEL_DEFAULTS
+
+
+def fit_framework(
+    points: PathLike,
+    *,
+    quasi_static_inertial_number: float = _FRAMEWORK["quasi_static_inertial_number"],
+    kinetic_tolerance: float = _FRAMEWORK["kinetic_tolerance"],
+    group_tolerance: float = _FRAMEWORK["group_tolerance"],
+    max_solid_fraction: float = _FRAMEWORK["max_solid_fraction"],
+    restitution: float = _FRAMEWORK["restitution"],
+    strict: bool = False,
+) -> Dict[str, Any]:
+    """The extended critical-state framework of thesis Ch. 5 fitted to DEM points, as ``granflow
+    fit framework`` (docs/fit-framework.md).
+
+    Every point is classified (quasi-static, intermediate, collisional); the CSL (Γ, λ, μcs;
+    Eq. 5.1–5.2) is fitted to the quasi-static points, one supercritical state line to each γ̇d
+    group and the CIBL (Ω, κ; Eq. 5.3) to the groups' boundary points, with standard errors.
+    The fit runs in Rust with the GIL released; nothing is written or drawn.
+
+    Parameters
+    ----------
+    points : str or path
+        A points table (a campaign's ``points.csv``): its text (a ``str`` with a line break) or
+        its path. Columns ``void_ratio``, ``sigma_z``, ``tau_xz``, ``shear_velocity``,
+        ``diameter``, ``density``, each with an optional ``_err``; rows whose ``status`` is not
+        ``done`` are skipped.
+    quasi_static_inertial_number : float, optional
+        I_qs: points with I = γ̇d √(ρ/σz) below it are quasi-static (da Cruz et al. 2005).
+    kinetic_tolerance : float, optional
+        A point agrees with kinetic theory when its σz is within a factor (1 + tol) of the
+        kinetic-theory σz (and within three standard errors).
+    group_tolerance : float, optional
+        Points whose γ̇d exceeds a group's smallest by at most this fraction join the group.
+    max_solid_fraction, restitution : float, optional
+        v_s^m and ε of the kinetic theory of the departure test (thesis Fig. 5.2b, Table 6.1).
+    strict : bool, optional
+        Raise ``ValueError`` when the CSL, the CIBL or a supercritical line could not be fitted
+        (by default they are ``None`` and listed in ``not_fitted``).
+
+    Returns
+    -------
+    dict
+        The keys of ``framework.json``: ``points_file`` (the path, or None for text),
+        ``criterion``, ``options``, ``counts``, ``csl`` (``gamma``, ``lambda``, ``mu_cs`` with
+        ``_err``, the two line fits; None when not fitted), ``supercritical_lines``,
+        ``boundary_points``, ``cibl`` (``omega``, ``kappa`` with ``_err``; or None),
+        ``not_fitted`` (``part`` and ``reason``), ``model`` (None) and ``files`` (empty); plus
+        ``points``: every point's ``regime``, ``group``, ``inertial_number``,
+        ``inverse_savage_number``, ``friction``, ``kinetic`` comparison and ``used`` (the rows
+        of the command's ``points.csv``).
+
+    Raises
+    ------
+    ValueError
+        For a bad table (naming the row and column) or option (naming it).
+    """
+    text, source = _text_or_path(points, "points", toml=False)
+    out = _granflow.fit_framework(
+        text,
+        source,
+        _number("quasi_static_inertial_number", quasi_static_inertial_number),
+        _number("kinetic_tolerance", kinetic_tolerance),
+        _number("group_tolerance", group_tolerance),
+        _number("max_solid_fraction", max_solid_fraction),
+        _number("restitution", restitution),
+        bool(strict),
+    )
+    return json.loads(out)
+
+
+def _fixed(fix: Any) -> List[tuple]:
+    """``fix`` as (key, value or None): a dict key → value (None: the start value), or keys
+    and ``"KEY=VALUE"`` strings (as ``--fix``)."""
+    if fix is None:
+        return []
+    if isinstance(fix, Mapping):
+        return [(str(k), None if v is None else _number(f"fix[{k}]", v)) for k, v in fix.items()]
+    out = []
+    for item in _keys("fix", fix):
+        key, sep, value = item.partition("=")
+        if sep:
+            try:
+                number = float(value)
+            except ValueError:
+                raise ValueError(f"fix {item}: `{value.strip()}` is not a number") from None
+            out.append((key.strip(), number))
+        else:
+            out.append((item.strip(), None))
+    return out
+
+
+def _bounds(bounds: Any) -> List[tuple]:
+    """``bounds`` (a dict key → (lower, upper)) as (key, lower, upper)."""
+    if bounds is None:
+        return []
+    if not isinstance(bounds, Mapping):
+        raise ValueError("bounds: expected a dict key → (lower, upper)")
+    out = []
+    for key, pair in bounds.items():
+        if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
+            raise ValueError(f"bounds[{key}]: expected (lower, upper), not {pair!r}")
+        out.append((str(key), _number(f"bounds[{key}] lower", pair[0]), _number(f"bounds[{key}] upper", pair[1])))
+    return out
+
+
+def fit_model(
+    points: PathLike,
+    model: str,
+    *,
+    preset: Optional[str] = None,
+    params: Any = None,
+    fix: Any = None,
+    free: Any = None,
+    bounds: Optional[Mapping[str, Sequence[float]]] = None,
+    reference: Optional[str] = None,
+    random_starts: int = _FIT["random_starts"],
+    seed: int = _FIT["seed"],
+    error_floor: float = _FIT["error_floor"],
+    include_unsteady: bool = False,
+) -> Dict[str, Any]:
+    """A constitutive model's parameters fitted to DEM points by weighted nonlinear least squares
+    (thesis Sec. 6.3), as ``granflow fit model`` (docs/fit-model.md).
+
+    The fit runs in Rust with the GIL released; nothing is written. ``result["params_toml"]`` is
+    the text of the command's ``params.toml``: pass it to :class:`Model` as ``params=`` (or save
+    it for the command line's ``--params``) to get the fitted model.
+
+    Parameters
+    ----------
+    points : str or path
+        A points table, its text or its path (as for :func:`fit_framework`).
+    model : str
+        ``"stress-coefficient"``, ``"savage1982"``, ``"savage1998"``, ``"louge2003"`` or ``"mu-i"``.
+    preset : str, optional
+        Start values and reference set (default: ``table-6.3`` for stress-coefficient,
+        ``table-6.1`` for savage1982 and louge2003, ``table-6.2`` for savage1998, ``jop-2006``
+        for mu-i).
+    params : dict, str or path, optional
+        Start values overriding the preset: a dict (nested or dotted keys) or a ``--params``
+        TOML file (its text or path, e.g. an earlier fit's ``params_toml``). The reference stays
+        the preset.
+    fix : dict or sequence of str, optional
+        Parameters to fix: ``{"critical_state.gamma": 0.85}`` (a value of None fixes it at its
+        start value), or keys and ``"KEY=VALUE"`` strings as ``--fix``.
+    free : str or sequence of str, optional
+        Parameters to free that the model fixes by default (``critical_state.lambda``, ``beta1.m1``).
+    bounds : dict, optional
+        Bounds of free parameters, ``{"restitution": (0.5, 0.95)}`` (within the physical range).
+    reference : str, optional
+        Preset compared with the fit on the same points, or ``"none"`` (default: ``preset``).
+    random_starts : int, optional
+        Random starts (fixed seed) beyond the start set and the other presets.
+    seed : int, optional
+        Seed of the random starts.
+    error_floor : float, optional
+        Relative error floor added in quadrature to every point's standard errors.
+    include_unsteady : bool, optional
+        Also fit points whose drift test found no steady state (skipped by default).
+
+    Returns
+    -------
+    dict
+        The keys of ``fit.json``: ``command``, ``points_file`` (the path, or None for text),
+        ``model``, ``preset``, ``params`` (where the start values came from, or None),
+        ``skipped_unsteady_points``, ``relative_error_floor``, ``points``, ``residuals``,
+        ``free_parameters``, ``residual_variance``, ``parameters`` (each ``key``, ``value``,
+        ``standard_error``, ``free``, ``at_bound``, ``start``, ``reference``, …),
+        ``correlation_keys``, ``correlation``, ``fit`` and ``reference`` (RMS relative errors),
+        ``reference_name``, ``starts``, ``reweightings``, ``notes``, ``parameter_set``,
+        ``point_residuals``, ``files`` (empty); plus ``params_toml``.
+
+    Raises
+    ------
+    ValueError
+        For a bad table, model, preset, parameter key or bound (naming it).
+    RuntimeError
+        When no start could be evaluated or the fit found no minimum.
+    """
+    text, source = _text_or_path(points, "points", toml=False)
+    params_json = None
+    start, params_source = _params(params)
+    if params is not None:
+        params_json = json.dumps(_plain(start))
+    out = _granflow.fit_model(
+        text,
+        source,
+        str(model),
+        None if preset is None else str(preset),
+        params_json,
+        params_source,
+        _fixed(fix),
+        _keys("free", free),
+        _bounds(bounds),
+        None if reference is None else str(reference),
+        _count("random_starts", random_starts, 100_000),
+        _count("seed", seed, 2**64 - 1),
+        _number("error_floor", error_floor),
+        bool(include_unsteady),
+    )
+    return json.loads(out)
+
+
+def campaign_points(
+    campaign: ConfigLike,
+    base_dir: Optional[PathLike] = None,
+) -> List[Dict[str, Any]]:
+    """The points of a campaign, each with its full cell config, as ``granflow campaign``
+    expands them before it runs anything (docs/campaigns.md).
+
+    Parameters
+    ----------
+    campaign : str, path or dict
+        A campaign file: its path, its TOML text (a ``str`` with a line break) or a dict of its
+        tables (``{"campaign": {...}, "base": {...}, "axis": [{"key": ..., "values": [...]}]}``).
+    base_dir : path, optional
+        The folder ``campaign.base_config`` is relative to (default: the campaign file's folder;
+        for text or a dict, the current directory).
+
+    Returns
+    -------
+    list of dict
+        One dict a point, in campaign order: ``name`` (``p0000``, …), ``index``, ``series`` (the
+        ``[[series]]`` name or None), ``chain``, ``starts_from`` (the index of the point a stepped
+        point continues from, or None), ``settings`` (axis key → value, in axis order), ``cell``
+        (``"plane-shear"`` or ``"chute"``) and ``config``: the point's full config (base_config,
+        then ``[base]``, the series's base and the axis values) as a dict, checked against the
+        cell's schema. Run a point with ``plane_shear(point["config"])`` (or :func:`chute`), or
+        step it by hand with ``PlaneShearCell(json.dumps(point["config"]), "json", point["name"],
+        [], threads)``.
+
+    Raises
+    ------
+    ValueError
+        For a bad campaign or point config, naming the key (and the point).
+    """
+    if isinstance(campaign, Mapping):
+        text, fmt, source, folder = json.dumps(_plain(_nest(campaign))), "json", "campaign dict", os.getcwd()
+    else:
+        text, path = _text_or_path(campaign, "campaign", toml=True)
+        fmt = "toml"
+        source = path or "campaign TOML text"
+        folder = os.path.dirname(os.path.abspath(path)) if path is not None else os.getcwd()
+    if base_dir is not None:
+        folder = os.fspath(base_dir)
+    points = json.loads(_granflow.campaign_points(text, fmt, source, folder))
+    for p in points:
+        p["settings"] = {k: v for k, v in p["settings"]}
+    return points

@@ -6,6 +6,10 @@ import numpy as np
 import numpy.typing as npt
 
 STATE_ARRAYS: List[str]
+#: Defaults of ``fit_framework``'s options (those of ``granflow fit framework``).
+FRAMEWORK_DEFAULTS: Dict[str, float]
+#: Defaults of ``fit_model``'s ``random_starts``, ``seed`` and ``error_floor``.
+FIT_MODEL_DEFAULTS: Dict[str, float]
 
 class Model:
     """A constitutive model (see ``granflow.Model``)."""
@@ -78,3 +82,46 @@ def presets() -> List[str]:
 
 def version() -> str:
     """The version shared by the crates, the CLI and this package."""
+
+def fit_framework(
+    text: str,
+    source: Optional[str],
+    quasi_static_inertial_number: float,
+    kinetic_tolerance: float,
+    group_tolerance: float,
+    max_solid_fraction: float,
+    restitution: float,
+    strict: bool,
+) -> str:
+    """The framework fitted to the points table ``text`` (``source``: its path or None), GIL
+    released: the JSON of ``framework.json`` plus ``points`` (see ``granflow.fit_framework``);
+    ValueError for a bad table or option, or with ``strict`` a part not fitted."""
+
+def fit_model(
+    text: str,
+    source: Optional[str],
+    model: str,
+    preset: Optional[str],
+    params_json: Optional[str],
+    params_source: Optional[str],
+    fixed: List[Tuple[str, Optional[float]]],
+    freed: List[str],
+    bounds: List[Tuple[str, float, float]],
+    reference: Optional[str],
+    random_starts: int,
+    seed: int,
+    error_floor: float,
+    include_unsteady: bool,
+) -> str:
+    """A model's parameters fitted to the points table ``text``, GIL released: the JSON of
+    ``fit.json`` plus ``params_toml`` (see ``granflow.fit_model``); ValueError for bad input,
+    RuntimeError when no fit was found."""
+
+def toml_to_json(text: str, source: str) -> str:
+    """A TOML text's table as JSON; ValueError naming ``source`` and the line."""
+
+def campaign_points(text: str, format: str, source: str, base_dir: str) -> str:
+    """A campaign (``format`` ``"toml"`` or ``"json"``) expanded to its points, ``base_config``
+    read relative to ``base_dir``: a JSON list of ``name``, ``index``, ``series``, ``chain``,
+    ``starts_from``, ``settings`` ([key, value] pairs), ``cell``, ``config`` (see
+    ``granflow.campaign_points``)."""
