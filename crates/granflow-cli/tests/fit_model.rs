@@ -276,3 +276,36 @@ fn bad_requests_are_refused_with_the_reason() {
     let e = fails(&["fit", "model", "/nonexistent/points.csv", "--model", "mu-i", "--out", o]);
     assert!(e.contains("/nonexistent/points.csv"), "{e}");
 }
+
+/// μ(I) calibrated on granflow's own DEM campaign (examples/fit/granflow-thesis-framework.csv,
+/// a granflow result) with e and μ at the measured stress: it must describe the points better
+/// than the Jop et al. (2006) set it starts from. The bounds are regression values of granflow
+/// itself (docs/fit-model.md: fitted e 0.0089, μ 1.3 %; reference 0.024, 15 %), not thesis data.
+#[test]
+fn void_ratio_friction_fit_of_the_dem_campaign_beats_its_reference() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let table =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/fit/granflow-thesis-framework.csv");
+    let out = d.path().join("fit");
+    let o = granflow(&[
+        "fit",
+        "model",
+        table.to_str().expect("utf-8"),
+        "--model",
+        "mu-i",
+        "--formulation",
+        "void-ratio-friction",
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).expect("fit.json"))
+            .expect("json");
+    let get = |set: &str, k: &str| v[set][k].as_f64().unwrap_or_else(|| panic!("{set}.{k}: {}", v[set]));
+    let (fe, fm) = (get("fit", "rms_error_void_ratio"), get("fit", "rms_relative_error_friction_at_stress"));
+    let (re, rm) =
+        (get("reference", "rms_error_void_ratio"), get("reference", "rms_relative_error_friction_at_stress"));
+    assert!(fe < 0.015 && fm < 0.03, "fit: e {fe}, μ {fm}");
+    assert!(fe < re && fm < rm, "fit e {fe} μ {fm} against reference e {re} μ {rm}");
+}

@@ -99,6 +99,26 @@ pub struct FitOptions {
     pub max_iterations: usize,
     /// Most recomputations of the effective variances (Orear's iteration) after the first run.
     pub max_reweightings: usize,
+    /// Which quantities are compared with the points.
+    pub formulation: Formulation,
+}
+
+/// The residuals of a fit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Formulation {
+    /// ln σz and ln τxz of the model at each point's measured (e, γ̇d) (the models' natural
+    /// direction; the effective variances carry the errors of e and γ̇d).
+    #[default]
+    Stresses,
+    /// e and ln μ of the model at each point's measured (σz, γ̇d): the void ratio of a
+    /// stress-controlled test (`Rheology::void_ratio_at_stress`, the first stable crossing from
+    /// the dense side) and its friction. For stress-controlled DEM points whose e hardly moves
+    /// with σz (a flat CSL), σz(e) is nearly a step, so a small error in e is a large error in
+    /// σz and the stress residuals are ill-conditioned; e and μ at the measured stress are not.
+    /// Weights: σe² = e_err² + (f·e)² and σ_lnμ² = (μ_err/μ)² + f², f the relative error floor
+    /// (the errors of σz and γ̇d are not carried through).
+    VoidRatioFriction,
 }
 
 impl Default for FitOptions {
@@ -114,6 +134,7 @@ impl Default for FitOptions {
             relative_error_floor: 0.01,
             max_iterations: 100,
             max_reweightings: 4,
+            formulation: Formulation::Stresses,
         }
     }
 }
@@ -385,6 +406,8 @@ pub struct Objective<'a> {
     pub choice: &'a ParameterChoice,
     /// Each point's covariance factor (held fixed during a run).
     pub factors: Vec<[f64; 3]>,
+    /// The residuals compared.
+    pub formulation: Formulation,
 }
 
 impl<'a> Objective<'a> {
@@ -394,7 +417,29 @@ impl<'a> Objective<'a> {
         choice: &'a ParameterChoice,
         at: &Rheology,
         floor: f64,
+        formulation: Formulation,
     ) -> Result<Self, FitError> {
+        if formulation == Formulation::VoidRatioFriction {
+            let factors = points
+                .iter()
+                .map(|p| {
+                    let se = p.void_ratio.err.unwrap_or(0.0).hypot(floor * p.void_ratio.value);
+                    let rel_mu = p.tau_xz.err.map_or(0.0, |e| e / p.tau_xz.value).hypot(
+                        p.sigma_z.err.map_or(0.0, |e| e / p.sigma_z.value),
+                    );
+                    let sm = rel_mu.hypot(floor);
+                    if se > 0.0 && sm > 0.0 && se.is_finite() && sm.is_finite() {
+                        Ok([se, 0.0, sm])
+                    } else {
+                        Err(FitError::NoFit {
+                            what: format!("point {}", p.name),
+                            reason: "its e or μ error is zero or not finite: give standard errors or a positive error floor".into(),
+                        })
+                    }
+                })
+                .collect::<Result<_, _>>()?;
+            return Ok(Self { points, choice, factors, formulation });
+        }
         let factors = points
             .iter()
             .map(|p| {
@@ -407,13 +452,28 @@ impl<'a> Objective<'a> {
                 })
             })
             .collect::<Result<_, _>>()?;
-        Ok(Self { points, choice, factors })
+        Ok(Self { points, choice, factors, formulation })
     }
 
     /// Whitened residuals (2 a point: σz then τxz) at physical parameters `theta`.
     pub fn residuals(&self, theta: &[f64]) -> Result<Vec<f64>, FitError> {
         let model = self.choice.model_at(theta)?;
         let mut r = Vec::with_capacity(2 * self.points.len());
+        if self.formulation == Formulation::VoidRatioFriction {
+            for (p, l) in self.points.iter().zip(&self.factors) {
+                let sol = model.void_ratio_at_stress(p.sigma_z.value, p.shear_velocity.value, p.density)?;
+                let s = &sol.state;
+                if s.tau_xz.is_nan() || s.tau_xz <= 0.0 || s.sigma_z <= 0.0 {
+                    return Err(FitError::NoFit {
+                        what: format!("point {}", p.name),
+                        reason: format!("model τxz = {} Pa is not positive", s.tau_xz),
+                    });
+                }
+                r.push((sol.void_ratio - p.void_ratio.value) / l[0]);
+                r.push(((s.tau_xz / s.sigma_z) / p.friction()).ln() / l[2]);
+            }
+            return Ok(r);
+        }
         for (p, l) in self.points.iter().zip(&self.factors) {
             let s = model.state(p.void_ratio.value, p.shear_velocity.value, p.density)?;
             let tau = s.tau_xz;
@@ -520,6 +580,13 @@ pub struct ErrorSummary {
     pub evaluated_points: usize,
     /// Points where the model has no state, with the reason.
     pub failed_points: Vec<String>,
+    /// √(mean (e^model − e^DEM)²) with e^model the model's void ratio at the point's measured
+    /// (σz, γ̇d) (a stress-controlled test; `Rheology::void_ratio_at_stress`).
+    pub rms_error_void_ratio: f64,
+    /// √(mean ((μ^model − μ^DEM)/μ^DEM)²) at the measured (σz, γ̇d).
+    pub rms_relative_error_friction_at_stress: f64,
+    /// Points where the model has a state at the measured (σz, γ̇d).
+    pub evaluated_points_at_stress: usize,
 }
 
 /// The fitted model's and the reference's predictions at one point, and the residuals.
@@ -695,7 +762,22 @@ pub fn error_summary(model: &Rheology, points: &[DemPoint], floor: f64) -> Error
         }
     }
     let rms = |x: f64| if n > 0 { (x / n as f64).sqrt() } else { f64::NAN };
+    let (mut e2, mut mu2, mut ns) = (0.0, 0.0, 0usize);
+    for p in points {
+        if let Ok(sol) = model.void_ratio_at_stress(p.sigma_z.value, p.shear_velocity.value, p.density)
+            && sol.state.sigma_z > 0.0
+            && sol.state.tau_xz > 0.0
+        {
+            e2 += (sol.void_ratio - p.void_ratio.value).powi(2);
+            mu2 += ((sol.state.tau_xz / sol.state.sigma_z - p.friction()) / p.friction()).powi(2);
+            ns += 1;
+        }
+    }
+    let rms_s = |x: f64| if ns > 0 { (x / ns as f64).sqrt() } else { f64::NAN };
     ErrorSummary {
+        rms_error_void_ratio: rms_s(e2),
+        rms_relative_error_friction_at_stress: rms_s(mu2),
+        evaluated_points_at_stress: ns,
         rms_relative_error_sigma_z: rms(s2),
         rms_relative_error_tau_xz: rms(t2),
         rms_relative_error_friction: rms(m2),
@@ -781,13 +863,14 @@ pub fn calibrate(
     }
 
     // Weights at the start set (or, if it has no state at some point, at the first start that does).
-    let mut objective = Objective::new(points, choice, &choice.model_at(&theta0)?, floor);
+    let mut objective =
+        Objective::new(points, choice, &choice.model_at(&theta0)?, floor, options.formulation);
     for (_, u) in starts.iter().skip(1) {
         if objective.is_ok() {
             break;
         }
         if let Ok(model) = choice.model_at(&choice.physical(u))
-            && let Ok(o) = Objective::new(points, choice, &model, floor)
+            && let Ok(o) = Objective::new(points, choice, &model, floor, options.formulation)
         {
             objective = Ok(o);
         }
@@ -835,13 +918,13 @@ pub fn calibrate(
     // Orear's iteration: recompute the effective variances at the optimum and refit.
     let mut notes = Vec::new();
     let mut reweightings = 0;
-    let has_input_errors =
-        points.iter().any(|p| p.void_ratio.err.is_some() || p.shear_velocity.err.is_some());
+    let has_input_errors = options.formulation == Formulation::Stresses
+        && points.iter().any(|p| p.void_ratio.err.is_some() || p.shear_velocity.err.is_some());
     if has_input_errors {
         let mut settled = false;
         for _ in 0..options.max_reweightings {
             let theta = choice.physical(&best.u);
-            let next = Objective::new(points, choice, &choice.model_at(&theta)?, floor)?;
+            let next = Objective::new(points, choice, &choice.model_at(&theta)?, floor, options.formulation)?;
             let change = objective
                 .factors
                 .iter()

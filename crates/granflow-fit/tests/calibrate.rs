@@ -2,7 +2,8 @@
 //! from a preset model at chosen (e, γ̇d) with fixed-seed noise of known size.
 
 use granflow_fit::calibrate::{
-    Calibration, FitOptions, Objective, ParameterChoice, calibrate, error_summary, log_stress_sensitivities,
+    Calibration, FitOptions, Formulation, Objective, ParameterChoice, calibrate, error_summary,
+    log_stress_sensitivities,
 };
 use granflow_fit::points::Measured;
 use granflow_fit::{DemPoint, FitError};
@@ -210,7 +211,8 @@ fn parameter_jacobian_agrees_with_closed_forms() {
     let keys: Vec<&str> = choice.free.iter().map(|f| f.key.as_str()).collect();
     assert_eq!(keys, ["critical_state.gamma", "critical_state.lambda", "critical_state.friction"]);
     let floor = options.relative_error_floor;
-    let objective = Objective::new(&points, &choice, &model, floor).expect("objective");
+    let objective =
+        Objective::new(&points, &choice, &model, floor, Formulation::Stresses).expect("objective");
     let theta = choice.values(&truth);
     let j = objective.jacobian(&theta).expect("jacobian");
     let csl = truth.critical_state;
@@ -289,7 +291,7 @@ fn void_ratio_errors_weight_the_points_by_their_effective_variance() {
         p.void_ratio.err = Some(0.005);
     }
     let choice = ParameterChoice::new(ModelKind::Savage1982, &truth, &FitOptions::default()).expect("choice");
-    let objective = Objective::new(&points, &choice, &model, 0.01).expect("objective");
+    let objective = Objective::new(&points, &choice, &model, 0.01, Formulation::Stresses).expect("objective");
     for (p, l) in points.iter().zip(&objective.factors) {
         let g =
             log_stress_sensitivities(&model, p.void_ratio.value, p.shear_velocity.value, DENSITY).expect("g");

@@ -73,6 +73,11 @@ pub struct Args {
     /// Also fit points whose drift test found no steady state (skipped by default).
     #[arg(long)]
     pub include_unsteady: bool,
+    /// What is compared: `stresses` (ln σz and ln τxz at the measured e and γ̇d) or
+    /// `void-ratio-friction` (e and ln μ at the measured σz and γ̇d, for stress-controlled points
+    /// whose e hardly moves with σz; docs/fit-model.md).
+    #[arg(long, value_enum, default_value = "stresses")]
+    pub formulation: FormulationArg,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -105,9 +110,22 @@ fn parse_number(flag: &str, text: &str, s: &str) -> anyhow::Result<f64> {
     Ok(v)
 }
 
+/// `--formulation`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum FormulationArg {
+    /// ln σz and ln τxz at the measured e and γ̇d.
+    Stresses,
+    /// e and ln μ at the measured σz and γ̇d.
+    VoidRatioFriction,
+}
+
 /// The fit options of the flags.
 fn options(args: &Args) -> anyhow::Result<FitOptions> {
     let mut o = FitOptions {
+        formulation: match args.formulation {
+            FormulationArg::Stresses => granflow_fit::calibrate::Formulation::Stresses,
+            FormulationArg::VoidRatioFriction => granflow_fit::calibrate::Formulation::VoidRatioFriction,
+        },
         random_starts: args.random_starts,
         seed: args.seed,
         relative_error_floor: args.error_floor,
@@ -299,7 +317,11 @@ fn print_report(fit: &Calibration) {
             } else {
                 format!(", {} without a state", e.failed_points.len())
             }
-        )
+        );
+        println!(
+            "    at the measured σz and γ̇d: RMS error of e {:.4}, relative of μ {:.4} ({} points)",
+            e.rms_error_void_ratio, e.rms_relative_error_friction_at_stress, e.evaluated_points_at_stress
+        );
     };
     line("fit", &fit.fit);
     if let (Some(name), Some(r)) = (&fit.reference_name, &fit.reference) {
