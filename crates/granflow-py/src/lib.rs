@@ -857,7 +857,8 @@ struct FitModelSummary<'a> {
     random_starts,
     seed,
     error_floor,
-    include_unsteady
+    include_unsteady,
+    formulation = "stresses"
 ))]
 #[allow(clippy::too_many_arguments)]
 fn fit_model(
@@ -876,6 +877,7 @@ fn fit_model(
     seed: u64,
     error_floor: f64,
     include_unsteady: bool,
+    formulation: &str,
 ) -> PyResult<String> {
     use granflow_fit::calibrate::{FitOptions, ParameterChoice, calibrate};
     let kind: ModelKind = model.parse().map_err(|e| value_error(format!("model: {e}")))?;
@@ -915,6 +917,15 @@ fn fit_model(
         random_starts,
         seed,
         relative_error_floor: error_floor,
+        formulation: match formulation {
+            "stresses" => granflow_fit::calibrate::Formulation::Stresses,
+            "void-ratio-friction" => granflow_fit::calibrate::Formulation::VoidRatioFriction,
+            other => {
+                return Err(value_error(format!(
+                    "formulation = {other:?}: expected \"stresses\" or \"void-ratio-friction\""
+                )));
+            }
+        },
         ..FitOptions::default()
     };
     let choice = ParameterChoice::new(kind, &start, &options).map_err(|e| {

@@ -189,6 +189,7 @@ def test_fix_free_and_bounds(exact_path):
         ({"random_starts": -1}, "random_starts"),
         ({"seed": 1.5}, "seed"),
         ({"params": {"critical_state": {"gama": 0.8}}}, "gama"),
+        ({"formulation": "stress"}, "formulation"),
     ],
 )
 def test_bad_fit_model_input_names_the_field(exact_path, kwargs, field):
@@ -196,3 +197,14 @@ def test_bad_fit_model_input_names_the_field(exact_path, kwargs, field):
     model = args.pop("model")
     with pytest.raises(ValueError, match=field):
         granflow.fit_model(exact_path, model, **args)
+
+
+def test_void_ratio_friction_fit_of_the_dem_campaign(root):
+    """μ(I) on granflow's own DEM campaign (a granflow result; docs/fit-model.md), e and μ at
+    the measured stress, equals the CLI's fit and beats its Jop et al. (2006) reference."""
+    table = root / "examples/fit/granflow-thesis-framework.csv"
+    fit = granflow.fit_model(table, "mu-i", formulation="void-ratio-friction")
+    f, r = fit["fit"], fit["reference"]
+    assert f["rms_error_void_ratio"] < r["rms_error_void_ratio"]
+    assert f["rms_relative_error_friction_at_stress"] < r["rms_relative_error_friction_at_stress"]
+    assert f["rms_error_void_ratio"] < 0.015

@@ -758,6 +758,7 @@ def fit_model(
     seed: int = _FIT["seed"],
     error_floor: float = _FIT["error_floor"],
     include_unsteady: bool = False,
+    formulation: str = "stresses",
 ) -> Dict[str, Any]:
     """A constitutive model's parameters fitted to DEM points by weighted nonlinear least squares
     (thesis Sec. 6.3), as ``granflow fit model`` (docs/fit-model.md).
@@ -797,6 +798,10 @@ def fit_model(
         Relative error floor added in quadrature to every point's standard errors.
     include_unsteady : bool, optional
         Also fit points whose drift test found no steady state (skipped by default).
+    formulation : str, optional
+        ``"stresses"`` (ln σz and ln τxz at the measured e and γ̇d, the default) or
+        ``"void-ratio-friction"`` (e and ln μ at the measured σz and γ̇d, for stress-controlled
+        points whose e hardly moves with σz), as ``--formulation``.
 
     Returns
     -------
@@ -837,6 +842,7 @@ def fit_model(
         _count("seed", seed, 2**64 - 1),
         _number("error_floor", error_floor),
         bool(include_unsteady),
+        str(formulation),
     )
     return json.loads(out)
 

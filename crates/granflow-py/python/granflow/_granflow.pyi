@@ -112,6 +112,7 @@ def fit_model(
     seed: int,
     error_floor: float,
     include_unsteady: bool,
+    formulation: str = "stresses",
 ) -> str:
     """A model's parameters fitted to the points table ``text``, GIL released: the JSON of
     ``fit.json`` plus ``params_toml`` (see ``granflow.fit_model``); ValueError for bad input,
