@@ -737,17 +737,6 @@ fn fit_framework(
     }))
 }
 
-/// The default preset of a model in `granflow fit model`: the thesis's set for it (Tables
-/// 6.1–6.3) or Jop et al. (2006).
-fn default_fit_preset(kind: ModelKind) -> &'static str {
-    match kind {
-        ModelKind::StressCoefficient => "table-6.3",
-        ModelKind::Savage1982 | ModelKind::Louge2003 => "table-6.1",
-        ModelKind::Savage1998 => "table-6.2",
-        ModelKind::MuI => "jop-2006",
-    }
-}
-
 /// A named preset; the error names the argument.
 fn named_preset(name: &str, argument: &str) -> PyResult<granflow_rheology::ParameterSet> {
     granflow_rheology::presets::preset(name).ok_or_else(|| {
@@ -756,65 +745,6 @@ fn named_preset(name: &str, argument: &str) -> PyResult<granflow_rheology::Param
             granflow_rheology::presets::PRESET_NAMES.join(", ")
         ))
     })
-}
-
-/// The fitted parameters as a `--params` file (the `params.toml` of `granflow fit model`):
-/// every parameter the model reads, so that the file gives the fitted model on any preset that
-/// builds it.
-fn fitted_params_patch(
-    kind: ModelKind,
-    set: &granflow_rheology::ParameterSet,
-    source: String,
-) -> ParameterPatch {
-    use granflow_rheology::patch::{Beta1Patch, CriticalStatePatch, MuIPatch};
-    let csl = set.critical_state;
-    let full_csl = Some(CriticalStatePatch {
-        gamma: Some(csl.gamma),
-        lambda: Some(csl.lambda),
-        friction: Some(csl.friction),
-        friction_angle_deg: None,
-    });
-    let mut p = ParameterPatch { source: Some(source), ..ParameterPatch::default() };
-    match kind {
-        ModelKind::StressCoefficient => {
-            p.max_solid_fraction = Some(set.max_solid_fraction);
-            p.restitution = set.restitution;
-            p.random_loose_void_ratio = set.random_loose_void_ratio;
-            p.quasi_static_inertial_number = set.quasi_static_inertial_number;
-            p.critical_state = full_csl;
-            p.beta1 = set.beta1.map(|b| Beta1Patch {
-                m1: Some(b.m1),
-                m2: Some(b.m2),
-                m3: Some(b.m3),
-                m4: Some(b.m4),
-                m5: Some(b.m5),
-            });
-        }
-        ModelKind::Savage1982 | ModelKind::Louge2003 => {
-            p.max_solid_fraction = Some(set.max_solid_fraction);
-            p.restitution = set.restitution;
-            p.critical_state = full_csl;
-        }
-        ModelKind::Savage1998 => {
-            p.max_solid_fraction = Some(set.max_solid_fraction);
-            p.ad_product = Some(set.ad_product.unwrap_or(csl.friction.powi(2)));
-            p.critical_state = Some(CriticalStatePatch {
-                gamma: Some(csl.gamma),
-                lambda: Some(csl.lambda),
-                ..CriticalStatePatch::default()
-            });
-        }
-        ModelKind::MuI => {
-            p.mu_i = set.mu_i.map(|m| MuIPatch {
-                static_friction: Some(m.static_friction),
-                limit_friction: Some(m.limit_friction),
-                reference_inertial_number: Some(m.reference_inertial_number),
-                max_solid_fraction: Some(m.max_solid_fraction),
-                min_solid_fraction: Some(m.min_solid_fraction),
-            });
-        }
-    }
-    p
 }
 
 /// The keys of `fit.json` (`granflow fit model`), plus the `params.toml` text.
@@ -881,7 +811,7 @@ fn fit_model(
 ) -> PyResult<String> {
     use granflow_fit::calibrate::{FitOptions, ParameterChoice, calibrate};
     let kind: ModelKind = model.parse().map_err(|e| value_error(format!("model: {e}")))?;
-    let preset_name = preset.unwrap_or_else(|| default_fit_preset(kind).to_string());
+    let preset_name = preset.unwrap_or_else(|| granflow_fit::calibrate::default_preset(kind).to_string());
     let mut start = named_preset(&preset_name, "preset")?;
     if let Some(json) = params_json {
         let shown = params_source.clone().unwrap_or_else(|| "params".into());
@@ -943,7 +873,7 @@ fn fit_model(
             }
             other => value_error(format!("fitting {kind} to {shown}: {other}")),
         })?;
-    let patch = fitted_params_patch(
+    let patch = granflow_fit::calibrate::params_patch(
         kind,
         &fit.parameter_set,
         format!("granflow.fit_model(model={kind}) of {shown} (start: preset {preset_name})"),

@@ -11,10 +11,11 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use granflow_fit::calibrate::{Calibration, FitOptions, ParameterChoice, calibrate};
+use granflow_fit::calibrate::{
+    Calibration, FitOptions, ParameterChoice, calibrate, default_preset, params_patch,
+};
 use granflow_fit::{DemPoint, parse_points_csv};
 use granflow_plot::{Figure, Legend, Marker, Panel, Scale, Series};
-use granflow_rheology::patch::{Beta1Patch, CriticalStatePatch, MuIPatch};
 use granflow_rheology::presets::{PRESET_NAMES, preset};
 use granflow_rheology::{ModelKind, ParameterPatch, ParameterSet, Rheology};
 use serde::Serialize;
@@ -86,16 +87,6 @@ pub struct Args {
     pub force: bool,
 }
 
-/// The default preset of a model: the thesis's set for it (Tables 6.1–6.3) or Jop et al. (2006).
-pub fn default_preset(kind: ModelKind) -> &'static str {
-    match kind {
-        ModelKind::StressCoefficient => "table-6.3",
-        ModelKind::Savage1982 | ModelKind::Louge2003 => "table-6.1",
-        ModelKind::Savage1998 => "table-6.2",
-        ModelKind::MuI => "jop-2006",
-    }
-}
-
 fn named_preset(name: &str, flag: &str) -> anyhow::Result<ParameterSet> {
     preset(name).with_context(|| {
         format!("{flag}: unknown preset `{name}`; valid presets: {}", PRESET_NAMES.join(", "))
@@ -148,60 +139,6 @@ fn options(args: &Args) -> anyhow::Result<FitOptions> {
         ));
     }
     Ok(o)
-}
-
-/// The fitted model's parameters as a `--params` file: every parameter the model reads, so that
-/// `granflow state --model M --preset P --params params.toml` gives the fitted model on any
-/// preset P that builds M.
-pub fn params_patch(kind: ModelKind, set: &ParameterSet, source: String) -> ParameterPatch {
-    let csl = set.critical_state;
-    let full_csl = Some(CriticalStatePatch {
-        gamma: Some(csl.gamma),
-        lambda: Some(csl.lambda),
-        friction: Some(csl.friction),
-        friction_angle_deg: None,
-    });
-    let mut p = ParameterPatch { source: Some(source), ..ParameterPatch::default() };
-    match kind {
-        ModelKind::StressCoefficient => {
-            p.max_solid_fraction = Some(set.max_solid_fraction);
-            p.restitution = set.restitution;
-            p.random_loose_void_ratio = set.random_loose_void_ratio;
-            p.quasi_static_inertial_number = set.quasi_static_inertial_number;
-            p.critical_state = full_csl;
-            p.beta1 = set.beta1.map(|b| Beta1Patch {
-                m1: Some(b.m1),
-                m2: Some(b.m2),
-                m3: Some(b.m3),
-                m4: Some(b.m4),
-                m5: Some(b.m5),
-            });
-        }
-        ModelKind::Savage1982 | ModelKind::Louge2003 => {
-            p.max_solid_fraction = Some(set.max_solid_fraction);
-            p.restitution = set.restitution;
-            p.critical_state = full_csl;
-        }
-        ModelKind::Savage1998 => {
-            p.max_solid_fraction = Some(set.max_solid_fraction);
-            p.ad_product = Some(set.ad_product.unwrap_or(csl.friction.powi(2)));
-            p.critical_state = Some(CriticalStatePatch {
-                gamma: Some(csl.gamma),
-                lambda: Some(csl.lambda),
-                ..CriticalStatePatch::default()
-            });
-        }
-        ModelKind::MuI => {
-            p.mu_i = set.mu_i.map(|m| MuIPatch {
-                static_friction: Some(m.static_friction),
-                limit_friction: Some(m.limit_friction),
-                reference_inertial_number: Some(m.reference_inertial_number),
-                max_solid_fraction: Some(m.max_solid_fraction),
-                min_solid_fraction: Some(m.min_solid_fraction),
-            });
-        }
-    }
-    p
 }
 
 /// `fit.json`.
