@@ -139,3 +139,21 @@ fn the_shipped_chute_configs_build() {
         }
     }
 }
+
+/// The bumpy base of thesis Table 6.4 (Silbert et al. 2001: monodisperse, centre heights spread
+/// over 0.5 d) holds the flowing spheres through settling and the first flow: before its holes
+/// were closed, spheres fell through it and the run stopped in settling (about 10 s of wall time).
+#[test]
+fn a_bumpy_base_holds_its_spheres() {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dem/chute/table-6.4.toml");
+    let mut c: ChuteConfig = toml::from_str(&std::fs::read_to_string(&p).expect("read")).expect("parse");
+    c.cell.particles = 445;
+    c.cell.height = 30.0;
+    c.measure.record_samples = 100;
+    c.measure.min_flow_time = 0.05;
+    c.measure.min_average_time = 0.02;
+    c.measure.max_flow_time = Some(0.05);
+    let cell = run(c);
+    let s = cell.summary().expect("summary");
+    assert!(s.depth_ratio > 5.0, "H/d = {}", s.depth_ratio);
+}

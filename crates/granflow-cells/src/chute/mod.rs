@@ -186,6 +186,52 @@ fn rsa_monolayer(lx: f64, ly: f64, dia: f64, seed: u64, attempts: usize) -> Vec<
     out
 }
 
+/// Closes the holes of a monolayer of disc centres `discs` in the periodic rectangle
+/// [0, lx) × [0, ly): every node of a square grid of spacing 0.02·`reach` that lies farther than
+/// `reach` from every centre gets a centre of its own, so that afterwards every point of the plane
+/// is within 1.015·`reach` of a centre. Random sequential addition stops short of jamming (its
+/// coverage approaches 0.547 only as t^(-1/2), Feder 1980), and the holes it leaves let flowing
+/// spheres fall through a bumpy base. Cells of the neighbour grid are at least `cell` ≥ `reach`
+/// wide.
+fn close_holes(discs: &mut Vec<[f64; 2]>, lx: f64, ly: f64, reach: f64, cell: f64) {
+    let (nx, ny) = (((lx / cell).floor() as usize).max(1), ((ly / cell).floor() as usize).max(1));
+    let (cx, cy) = (lx / nx as f64, ly / ny as f64);
+    let mut grid: Vec<Vec<usize>> = vec![Vec::new(); nx * ny];
+    let locate = |p: [f64; 2]| (((p[0] / cx) as usize).min(nx - 1), ((p[1] / cy) as usize).min(ny - 1));
+    for (k, &p) in discs.iter().enumerate() {
+        let (i, j) = locate(p);
+        grid[i + nx * j].push(k);
+    }
+    let h = 0.02 * reach;
+    let (mx, my) = ((lx / h).ceil() as usize, (ly / h).ceil() as usize);
+    for b in 0..my {
+        for a in 0..mx {
+            let p = [(a as f64 + 0.5) * lx / mx as f64, (b as f64 + 0.5) * ly / my as f64];
+            let (i, j) = locate(p);
+            let mut covered = false;
+            'search: for di in [nx - 1, 0, 1] {
+                for dj in [ny - 1, 0, 1] {
+                    for &k in &grid[((i + di) % nx) + nx * ((j + dj) % ny)] {
+                        let q = discs[k];
+                        let mut dx = (p[0] - q[0]).abs();
+                        let mut dy = (p[1] - q[1]).abs();
+                        dx = dx.min(lx - dx);
+                        dy = dy.min(ly - dy);
+                        if dx * dx + dy * dy <= reach * reach {
+                            covered = true;
+                            break 'search;
+                        }
+                    }
+                }
+            }
+            if !covered {
+                grid[i + nx * j].push(discs.len());
+                discs.push(p);
+            }
+        }
+    }
+}
+
 /// Where the steady tail of `series` starts, if it is steady: the last `window` values of every
 /// series pass the drift test, and so do the last 2 × `window` together, all at or after
 /// `first`. Returns the start of those 2 × `window` values.
@@ -239,8 +285,20 @@ impl ChuteCell {
             }
             BaseKind::Bumpy => {
                 use rand::{RngExt, SeedableRng};
-                let discs =
+                let mut discs =
                     rsa_monolayer(lx, ly, 2.0 * rb, c.seed, 200 * ((lx * ly) / (rb * rb)).ceil() as usize);
+                // No flowing sphere may pass the base. A sphere of the smallest flowing radius r
+                // passes between base spheres (radius r_b, centre heights spread over R d) only
+                // through a point whose horizontal distance to every base centre is at least
+                // √((r_b + r)² − (R d)²) (the least 3-D distance at the largest height
+                // difference); holes are closed down to 0.97 of that distance (0.985 with the
+                // grid), and to no less than 0.4 (r_b + r) for rough bases with R d near r_b + r.
+                let r_min =
+                    config.size_classes().iter().map(|k| 0.5 * k.diameter).fold(f64::INFINITY, f64::min);
+                let contact = rb + r_min;
+                let spread = config.base.roughness * d;
+                let reach = 0.97 * (contact * contact - spread * spread).max(0.16 * contact * contact).sqrt();
+                close_holes(&mut discs, lx, ly, reach, (2.0 * rb).max(reach));
                 let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(c.seed ^ 0xb0b0);
                 for p in discs {
                     let z = rb + config.base.roughness * d * rng.random::<f64>();
@@ -976,6 +1034,38 @@ mod tests {
     fn noise(k: usize) -> f64 {
         let x = ((k as f64 * 12.9898).sin() * 43758.5453).fract();
         0.1 * (x - 0.5)
+    }
+
+    /// After [`close_holes`] no point of the plane is farther than 1.015·reach from a centre
+    /// (checked on a grid finer than the sweep's and offset from it), while random sequential
+    /// addition alone leaves such holes.
+    #[test]
+    fn closing_the_holes_covers_the_plane() {
+        let (lx, ly, dia) = (7.0, 4.0, 1.0);
+        let reach = 0.97 * dia;
+        let farthest = |discs: &[[f64; 2]]| -> f64 {
+            let mut worst: f64 = 0.0;
+            for b in 0..200 {
+                for a in 0..350 {
+                    let p = [(a as f64 + 0.37) * lx / 350.0, (b as f64 + 0.61) * ly / 200.0];
+                    let near = discs
+                        .iter()
+                        .map(|q| {
+                            let dx = (p[0] - q[0]).abs().min(lx - (p[0] - q[0]).abs());
+                            let dy = (p[1] - q[1]).abs().min(ly - (p[1] - q[1]).abs());
+                            (dx * dx + dy * dy).sqrt()
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    worst = worst.max(near);
+                }
+            }
+            worst
+        };
+        let mut discs = rsa_monolayer(lx, ly, dia, 1, 200 * 112);
+        assert!(farthest(&discs) > reach, "random addition alone should leave a hole here");
+        close_holes(&mut discs, lx, ly, reach, dia);
+        let worst = farthest(&discs);
+        assert!(worst <= 1.015 * reach, "a point {worst} from every centre (reach {reach})");
     }
 
     #[test]
