@@ -1029,6 +1029,83 @@ pub fn fit_framework(points: &[DemPoint], options: &FrameworkOptions) -> Result<
     })
 }
 
+/// One supercritical state line as `framework.json` lists it.
+#[derive(Clone, Debug, Serialize)]
+pub struct GroupReport<'a> {
+    /// Index of the γ̇d group.
+    pub group: usize,
+    /// Mean γ̇d of its points, m/s.
+    pub shear_velocity: f64,
+    /// Smallest and largest γ̇d, m/s.
+    pub shear_velocity_range: [f64; 2],
+    /// Number of points.
+    pub points: usize,
+    /// Its line (`null` when not fitted).
+    pub line: Option<&'a StateLine>,
+}
+
+/// A part that could not be fitted, and why.
+#[derive(Clone, Debug, Serialize)]
+pub struct NotFittedReport {
+    /// The part.
+    pub part: String,
+    /// Why not.
+    pub reason: String,
+}
+
+/// The fit as `granflow fit framework` writes it to framework.json (and `granflow.fit_framework`
+/// returns it); the command and the Python package add their own keys (files, model, points).
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameworkReport<'a> {
+    /// The regime criterion in words.
+    pub criterion: &'a str,
+    /// The options of the fit.
+    pub options: &'a FrameworkOptions,
+    /// Counts of points and parts.
+    pub counts: &'a Counts,
+    /// The CSL (`null` when not fitted).
+    pub csl: Option<&'a CslEstimate>,
+    /// One entry per γ̇d group.
+    pub supercritical_lines: Vec<GroupReport<'a>>,
+    /// The CIBL points.
+    pub boundary_points: &'a [BoundaryPoint],
+    /// The CIBL (`null` when not fitted).
+    pub cibl: Option<&'a CiblEstimate>,
+    /// The parts not fitted.
+    pub not_fitted: Vec<NotFittedReport>,
+}
+
+impl FrameworkFit {
+    /// The report of framework.json.
+    pub fn report(&self) -> FrameworkReport<'_> {
+        FrameworkReport {
+            criterion: &self.criterion,
+            options: &self.options,
+            counts: &self.counts,
+            csl: self.csl.fitted(),
+            supercritical_lines: self
+                .groups
+                .iter()
+                .enumerate()
+                .map(|(i, g)| GroupReport {
+                    group: i,
+                    shear_velocity: g.shear_velocity,
+                    shear_velocity_range: [g.shear_velocity_range.0, g.shear_velocity_range.1],
+                    points: g.points.len(),
+                    line: g.line.fitted(),
+                })
+                .collect(),
+            boundary_points: &self.boundary_points,
+            cibl: self.cibl.fitted(),
+            not_fitted: self
+                .not_fitted()
+                .into_iter()
+                .map(|(part, reason)| NotFittedReport { part, reason })
+                .collect(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -641,14 +641,6 @@ fn framework_defaults() -> Vec<(&'static str, f64)> {
     ]
 }
 
-/// A fitted part as `framework.json` has it: the fit, or `null` (the reason is in `not_fitted`).
-fn part_json<T: serde::Serialize>(p: &granflow_fit::framework::Part<T>) -> PyResult<serde_json::Value> {
-    match p {
-        granflow_fit::framework::Part::Fitted(t) => json_value(t),
-        granflow_fit::framework::Part::NotFitted(_) => Ok(serde_json::Value::Null),
-    }
-}
-
 /// Fits the extended critical-state framework of thesis Ch. 5 to the points table `text`
 /// (`source`: its file, or None for text), with the options of `granflow fit framework`, with
 /// the GIL released. Returns the JSON of `framework.json` (`files` empty and `model` null: this
@@ -707,34 +699,14 @@ fn fit_framework(
             list.join("; ")
         )));
     }
-    let groups = fit
-        .groups
-        .iter()
-        .enumerate()
-        .map(|(i, g)| {
-            Ok(json!({
-                "group": i,
-                "shear_velocity": g.shear_velocity,
-                "shear_velocity_range": [g.shear_velocity_range.0, g.shear_velocity_range.1],
-                "points": g.points.len(),
-                "line": part_json(&g.line)?,
-            }))
-        })
-        .collect::<PyResult<Vec<_>>>()?;
-    to_json(&json!({
-        "points_file": source,
-        "criterion": fit.criterion,
-        "options": json_value(&fit.options)?,
-        "counts": json_value(&fit.counts)?,
-        "csl": part_json(&fit.csl)?,
-        "supercritical_lines": groups,
-        "boundary_points": json_value(&fit.boundary_points)?,
-        "cibl": part_json(&fit.cibl)?,
-        "not_fitted": missing.iter().map(|(w, r)| json!({"part": w, "reason": r})).collect::<Vec<_>>(),
-        "model": serde_json::Value::Null,
-        "files": Vec::<String>::new(),
-        "points": json_value(&fit.points)?,
-    }))
+    let mut v = json_value(&fit.report())?;
+    if let Some(m) = v.as_object_mut() {
+        m.insert("points_file".into(), json!(source));
+        m.insert("model".into(), serde_json::Value::Null);
+        m.insert("files".into(), json!(Vec::<String>::new()));
+        m.insert("points".into(), json_value(&fit.points)?);
+    }
+    to_json(&v)
 }
 
 /// A named preset; the error names the argument.

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use granflow_fit::framework::{
     DEFAULT_GROUP_TOLERANCE, DEFAULT_KINETIC_TOLERANCE, DEFAULT_QUASI_STATIC_INERTIAL_NUMBER, FrameworkFit,
-    FrameworkOptions, Part, THESIS_KINETIC, fit_framework, kinetic_normal_stress, kinetic_shear_stress,
+    FrameworkOptions, THESIS_KINETIC, fit_framework, kinetic_normal_stress, kinetic_shear_stress,
 };
 use granflow_fit::{DemPoint, parse_points_csv_grouped};
 use granflow_plot::{Figure, Legend, Marker, Panel, Scale, Series};
@@ -147,7 +147,7 @@ pub fn write_fit(args: &Args) -> anyhow::Result<(String, Vec<(String, String)>)>
         files.push(format!("{stem}.svg"));
     }
     let missing = fit.not_fitted();
-    let summary = summary_json(args, &fit, model.as_ref().map(|m| (m.0.as_str(), m.1)), &missing, &files)?;
+    let summary = summary_json(args, &fit, model.as_ref().map(|m| (m.0.as_str(), m.1)), &files)?;
     write_json(&args.out.join("framework.json"), &summary)?;
     let c = &fit.counts;
     let csl = match fit.csl.fitted() {
@@ -178,48 +178,19 @@ pub fn write_fit(args: &Args) -> anyhow::Result<(String, Vec<(String, String)>)>
     Ok((line, missing))
 }
 
-/// A fitted part as JSON (`null` when not fitted: the reason is in `not_fitted`).
-fn part<T: serde::Serialize>(p: &Part<T>) -> anyhow::Result<Value> {
-    Ok(match p {
-        Part::Fitted(t) => serde_json::to_value(t).context("serialising a fit")?,
-        Part::NotFitted(_) => Value::Null,
-    })
-}
-
 fn summary_json(
     args: &Args,
     fit: &FrameworkFit,
     model: Option<(&str, ModelKind)>,
-    missing: &[(String, String)],
     files: &[String],
 ) -> anyhow::Result<Value> {
-    let groups: Vec<Value> = fit
-        .groups
-        .iter()
-        .enumerate()
-        .map(|(i, g)| {
-            Ok(json!({
-                "group": i,
-                "shear_velocity": g.shear_velocity,
-                "shear_velocity_range": [g.shear_velocity_range.0, g.shear_velocity_range.1],
-                "points": g.points.len(),
-                "line": part(&g.line)?,
-            }))
-        })
-        .collect::<anyhow::Result<_>>()?;
-    Ok(json!({
-        "points_file": args.points.display().to_string(),
-        "criterion": fit.criterion,
-        "options": fit.options,
-        "counts": fit.counts,
-        "csl": part(&fit.csl)?,
-        "supercritical_lines": groups,
-        "boundary_points": fit.boundary_points,
-        "cibl": part(&fit.cibl)?,
-        "not_fitted": missing.iter().map(|(w, r)| json!({"part": w, "reason": r})).collect::<Vec<_>>(),
-        "model": model.map(|(p, k)| json!({"preset": p, "model": k.name()})),
-        "files": files,
-    }))
+    let mut v = serde_json::to_value(fit.report()).context("serialising the fit")?;
+    if let Some(m) = v.as_object_mut() {
+        m.insert("points_file".into(), json!(args.points.display().to_string()));
+        m.insert("model".into(), json!(model.map(|(p, k)| json!({"preset": p, "model": k.name()}))));
+        m.insert("files".into(), json!(files));
+    }
+    Ok(v)
 }
 
 /// Header of `points.csv`.
