@@ -23,8 +23,9 @@ use crate::sim::{SavedState, Simulation};
 
 const MAGIC: &[u8; 8] = b"GFDEMCK1";
 /// Format version: 2 since walls are saved with their shape (plane or cylinder), 3 since the
-/// header carries a checksum; older checkpoints are refused with a message naming both versions.
-const VERSION: u32 = 3;
+/// header carries a checksum, 4 since rigid clumps are saved; older checkpoints are refused with
+/// a message naming both versions.
+const VERSION: u32 = 4;
 /// Header: magic, version, payload length, checksum.
 const HEADER: usize = 8 + 4 + 8 + 4;
 

@@ -33,6 +33,7 @@
 //! ```
 
 pub mod checkpoint;
+pub mod clump;
 pub mod config;
 pub mod contact;
 pub mod domain;
@@ -45,6 +46,7 @@ pub mod material;
 pub mod neighbor;
 pub mod particles;
 pub mod problems;
+pub mod quat;
 pub mod sim;
 pub mod vec3;
 pub mod wall;
@@ -56,7 +58,7 @@ pub use group::{GroupId, Load, Motion};
 pub use material::{Material, Mixing};
 pub use particles::{ParticleSpec, Particles};
 pub use sim::{
-    ContactView, FORCE_CHUNK, HEALTH_CHECK_INTERVAL, MAX_OVERLAP_FRACTION, SimConfig, Simulation, Thermo,
-    WallContactView,
+    Bodies, ClumpSpec, ContactView, FORCE_CHUNK, HEALTH_CHECK_INTERVAL, MAX_OVERLAP_FRACTION, SimConfig,
+    Simulation, Thermo, WallContactView,
 };
 pub use wall::{CylinderSide, CylinderWall, PlaneWall, Wall};

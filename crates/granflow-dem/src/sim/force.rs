@@ -95,7 +95,10 @@ impl Simulation {
                 overlap: ri - dist,
                 relative_velocity: vrel,
                 effective_radius: ri,
-                effective_mass: p.mass[i],
+                effective_mass: match self.clump_of[i] {
+                    NO_BODY => p.mass[i],
+                    b => self.bodies.mass[b as usize],
+                },
             };
             let c = &wtable[p.species[i] as usize * nw + wl.w[k] as usize];
             let out = c.evaluate(&inp, &mut slot.hist, dt);
@@ -121,7 +124,7 @@ impl Simulation {
             radius: &p.radius,
             im: &p.inv_mass,
             ii: &p.inv_inertia,
-            free: &self.free,
+            free: &self.single,
             lo: 0,
         };
         let walls = WallSums { start: &wl.start, slots: &wl.slots };

@@ -51,6 +51,27 @@ impl Simulation {
                 return Err(blown("spin", k, p.spin[k]));
             }
         }
+        let bd = &self.bodies;
+        for b in 0..bd.len() {
+            let ok = |v: &[f64]| v.iter().all(|x| x.is_finite());
+            if !(ok(&bd.position[b])
+                && ok(&bd.velocity[b])
+                && ok(&bd.angular_momentum[b])
+                && ok(&bd.orientation[b]))
+            {
+                return Err(DemError::Unstable(format!(
+                    "step {}: clump id {} has a non-finite state (position {:?}, velocity {:?}, angular \
+                     momentum {:?}); the run blew up (time step {} s against a critical step of {} s)",
+                    self.step,
+                    bd.id[b],
+                    bd.position[b],
+                    bd.velocity[b],
+                    bd.angular_momentum[b],
+                    self.dt,
+                    self.critical_time_step()
+                )));
+            }
+        }
         let deep = |overlap: f64, radius: f64, who: String| {
             DemError::Unstable(format!(
                 "step {}: {who} overlap by {overlap:.3e} m = {:.2} of the smaller radius (more than \

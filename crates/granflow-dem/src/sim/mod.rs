@@ -35,6 +35,7 @@
 //! | `saved.rs` | the saved state behind checkpoints and its restoration |
 //! | `health.rs` | the periodic check of the engine's own health |
 
+mod bodies;
 mod force;
 mod health;
 mod integrate;
@@ -46,6 +47,8 @@ mod tests;
 mod views;
 mod walls;
 
+use bodies::NO_BODY;
+pub use bodies::{Bodies, ClumpSpec};
 use force::*;
 pub use health::{HEALTH_CHECK_INTERVAL, MAX_OVERLAP_FRACTION};
 use integrate::*;
@@ -130,7 +133,18 @@ pub struct Simulation {
     wall_loads: Vec<Load>,
     groups: Vec<Group>,
     group_members: Vec<Vec<u32>>,
+    /// Moves under forces (its group is free): single spheres and clump members.
     free: Vec<bool>,
+    /// Integrated as a sphere of its own (free and in no clump).
+    single: Vec<bool>,
+    /// Per sphere, the index of its clump ([`NO_BODY`] for a single sphere).
+    clump_of: Vec<u32>,
+    /// The rigid clumps.
+    bodies: Bodies,
+    /// Current sphere index of each clump member (parallel to `bodies.member_ids`).
+    member_index: Vec<u32>,
+    /// r_i = R(q) b_i of each clump member (parallel to `bodies.member_ids`).
+    member_arms: Vec<Vec3>,
     eff_inv_mass: Vec<f64>,
     dt: f64,
     time: f64,
@@ -196,6 +210,11 @@ impl Simulation {
             }],
             group_members: vec![Vec::new()],
             free: Vec::new(),
+            single: Vec::new(),
+            clump_of: Vec::new(),
+            bodies: Bodies::default(),
+            member_index: Vec::new(),
+            member_arms: Vec::new(),
             eff_inv_mass: Vec::new(),
             dt: 0.0,
             time: 0.0,
@@ -331,6 +350,8 @@ impl Simulation {
         self.id_index[id as usize] = k as u32;
         let free = self.groups[s.group as usize].motion == Motion::Free;
         self.free.push(free);
+        self.single.push(free);
+        self.clump_of.push(NO_BODY);
         self.eff_inv_mass.push(if free { 1.0 / mass } else { 0.0 });
         self.group_members[s.group as usize].push(k as u32);
         self.list_valid = false;
@@ -340,8 +361,10 @@ impl Simulation {
 
     /// Changes the radius of sphere `index` (mass and inertia follow at its current density),
     /// e.g. to grow a loose random packing into a dense one as PFC3D's `ini rad mult` does.
+    /// Refused for a member of a clump (its clump's mass properties would no longer hold).
     pub fn set_radius(&mut self, index: usize, radius: f64) -> Result<(), DemError> {
         check_range("particle.radius", radius, 0.0, f64::INFINITY, true, true)?;
+        self.refuse_member(index, "its radius cannot change")?;
         let p = &mut self.particles;
         let old = p.radius[index];
         let mass = p.mass[index] * (radius / old).powi(3);
@@ -362,10 +385,14 @@ impl Simulation {
         self.id_index.get(id as usize).copied().filter(|&k| k != u32::MAX).map(|k| k as usize)
     }
 
-    /// Moves a sphere into another group.
+    /// Moves a sphere into another group (a clump member only into a free group: a clump
+    /// moves as one body).
     pub fn set_particle_group(&mut self, index: usize, group: GroupId) -> Result<(), DemError> {
         if group as usize >= self.groups.len() {
             return Err(DemError::InvalidSetup(format!("group {group} does not exist")));
+        }
+        if self.groups[group as usize].motion != Motion::Free {
+            self.refuse_member(index, "it cannot join a prescribed group")?;
         }
         self.particles.group[index] = group;
         self.refresh_group_tables();
@@ -387,6 +414,17 @@ impl Simulation {
         }
         for (k, &id) in p.id.iter().enumerate() {
             self.id_index[id as usize] = k as u32;
+        }
+        self.refresh_clump_tables();
+    }
+
+    fn refuse_member(&self, index: usize, what: &str) -> Result<(), DemError> {
+        match self.clump_of.get(index) {
+            Some(&b) if b != NO_BODY => Err(DemError::InvalidSetup(format!(
+                "sphere id {} is a member of clump id {}: {what}",
+                self.particles.id[index], self.bodies.id[b as usize]
+            ))),
+            _ => Ok(()),
         }
     }
 
@@ -466,7 +504,10 @@ impl Simulation {
                 let mut t = f64::INFINITY;
                 for k in 0..p.len() {
                     let m = &self.cfg.species[p.species[k] as usize];
-                    let rho = p.mass[k] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3));
+                    let rho = match self.clump_of[k] {
+                        NO_BODY => p.mass[k] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3)),
+                        b => self.bodies.mass[b as usize] / self.bodies.volume[b as usize],
+                    };
                     let tr = std::f64::consts::PI * p.radius[k] * (rho / m.shear_modulus()).sqrt()
                         / (0.1631 * m.poisson_ratio + 0.8766);
                     t = t.min(tr);
@@ -474,7 +515,7 @@ impl Simulation {
                 t
             }
             ContactModel::Hooke(h) => {
-                let mmin = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+                let mmin = (0..p.len()).map(|k| self.contact_mass(k)).fold(f64::INFINITY, f64::min);
                 std::f64::consts::PI * (mmin / h.kn).sqrt()
             }
         }
@@ -521,12 +562,13 @@ impl Simulation {
             t: &p.torque,
             im: &p.inv_mass,
             ii: &p.inv_inertia,
-            free: &self.free,
+            free: &self.single,
             geo: &mut self.geo,
             kin: &mut self.kin,
             refs: if valid { Some(&self.ref_positions) } else { None },
         };
         let disp = par_split(cols, 4096, &|c: DriftCols<'_>| c.run(h, dt, g), Displacements::merge);
+        self.drift_bodies(h, dt, g);
         self.move_prescribed(dt);
         for w in &mut self.walls {
             w.advance(dt);
@@ -536,6 +578,7 @@ impl Simulation {
             self.pack_all();
         }
         self.force_pass(dt, Some((h, g)));
+        self.finish_bodies(Some((h, g)));
         self.record_loads();
         self.time += dt;
         self.step += 1;
@@ -561,6 +604,7 @@ impl Simulation {
         }
         self.pack_all();
         self.force_pass(0.0, None);
+        self.finish_bodies(None);
         self.record_loads();
         self.forces_valid = true;
         Ok(())

@@ -129,6 +129,10 @@ impl Simulation {
                 }
             }
         }
+        for &k in &self.member_index {
+            let k = k as usize;
+            d.add(sub(p.position[k], self.ref_positions[k]));
+        }
         Some(d)
     }
 
@@ -162,6 +166,7 @@ impl Simulation {
     pub(crate) fn rebuild(&mut self, allow_sort: bool) {
         let domain = self.cfg.domain;
         self.particles.position.par_iter_mut().for_each(|x| *x = domain.wrap(*x));
+        self.wrap_bodies();
         // Contact history of the old lists, taken before any re-sort changes the indices.
         let mut live = self.live_pairs();
         let walls_old = self.take_wall_history();
@@ -278,6 +283,23 @@ impl Simulation {
         pl.a = found.a;
         pl.b = found.b;
         pl.shift = found.shift;
+        if !self.bodies.is_empty() {
+            // Members of one clump never interact: drop their pairs (in place, order kept).
+            let body = &p.body;
+            let mut w = 0;
+            for r in 0..pl.a.len() {
+                let (a, b) = (pl.a[r] as usize, pl.b[r] as usize);
+                if body[a] != body[b] {
+                    pl.a[w] = pl.a[r];
+                    pl.b[w] = pl.b[r];
+                    pl.shift[w] = pl.shift[r];
+                    w += 1;
+                }
+            }
+            pl.a.truncate(w);
+            pl.b.truncate(w);
+            pl.shift.truncate(w);
+        }
         pl.reset_outputs(pl.a.len());
         neighbor::pair_starts_into(p.len(), &pl.a, &mut pl.a_start);
         // Wall candidates: centre within R + skin of the wall (particle order, then wall order).

@@ -68,6 +68,7 @@ impl SavedConfig {
 pub(crate) struct SavedState {
     pub cfg: SavedConfig,
     pub particles: Particles,
+    pub bodies: Bodies,
     pub walls: Vec<Wall>,
     pub wall_loads: Vec<Load>,
     pub groups: Vec<Group>,
@@ -94,6 +95,7 @@ impl Simulation {
         SavedState {
             cfg: SavedConfig::from(&self.cfg),
             particles: self.particles.clone(),
+            bodies: self.bodies.clone(),
             walls: self.walls.clone(),
             wall_loads: self.wall_loads.clone(),
             groups: self.groups.clone(),
@@ -135,6 +137,7 @@ impl Simulation {
         sim.wall_loads = s.wall_loads;
         sim.rebuild_law()?;
         sim.particles = s.particles;
+        sim.bodies = s.bodies;
         let maxid = sim.particles.id.iter().cloned().max().unwrap_or(0);
         sim.id_index = vec![u32::MAX; maxid as usize + 1];
         sim.refresh_group_tables();

@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::contact::{ContactKernel, LawTable};
 use crate::neighbor;
-use crate::vec3::{Vec3, add, axpy, norm2, scale, sub};
+use crate::vec3::{Vec3, add, axpy, cross, norm2, scale, sub};
 
 use super::*;
 
@@ -166,10 +166,15 @@ impl Simulation {
         let mut ke = 0.0;
         let mut kr = 0.0;
         for k in 0..p.len() {
-            if self.free[k] {
+            if self.single[k] {
                 ke += 0.5 * p.mass[k] * norm2(p.velocity[k]);
                 kr += 0.5 * norm2(p.spin[k]) / p.inv_inertia[k];
             }
+        }
+        for b in 0..self.bodies.len() {
+            let (t, r) = self.bodies.kinetic_energy(b);
+            ke += t;
+            kr += r;
         }
         let mut contacts = 0;
         let mut sliding = 0;
@@ -198,19 +203,44 @@ impl Simulation {
         }
     }
 
-    /// Total linear momentum of the free spheres, kg m/s.
+    /// Total linear momentum of the free spheres and the clumps, kg m/s.
     pub fn momentum(&self) -> Vec3 {
         let p = &self.particles;
         let mut m = [0.0; 3];
         for k in 0..p.len() {
-            if self.free[k] {
+            if self.single[k] {
                 m = axpy(m, p.mass[k], p.velocity[k]);
             }
+        }
+        let bd = &self.bodies;
+        for b in 0..bd.len() {
+            m = axpy(m, bd.mass[b], bd.velocity[b]);
         }
         m
     }
 
-    /// True when sphere `index` is integrated (its group is free).
+    /// Total angular momentum about the origin of the free spheres and the clumps (spin and
+    /// orbital parts; positions as stored, so only meaningful without periodic wrapping),
+    /// kg m²/s.
+    pub fn angular_momentum(&self) -> Vec3 {
+        let p = &self.particles;
+        let mut l = [0.0; 3];
+        for k in 0..p.len() {
+            if self.single[k] {
+                l = add(l, scale(cross(p.position[k], p.velocity[k]), p.mass[k]));
+                l = axpy(l, 1.0 / p.inv_inertia[k], p.spin[k]);
+            }
+        }
+        let bd = &self.bodies;
+        for b in 0..bd.len() {
+            l = add(l, scale(cross(bd.position[b], bd.velocity[b]), bd.mass[b]));
+            l = add(l, bd.angular_momentum[b]);
+        }
+        l
+    }
+
+    /// True when sphere `index` moves under forces (its group is free; a clump member moves
+    /// with its clump).
     pub fn is_free(&self, index: usize) -> bool {
         self.free[index]
     }
