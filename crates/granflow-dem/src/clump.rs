@@ -340,6 +340,90 @@ impl ClumpShape {
     }
 }
 
+/// The template of a `[clumps]` section: a built-in name or a table of member spheres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum TemplateSource {
+    /// A built-in template: `"thesis-angular"` ([`ClumpTemplate::thesis_angular`]).
+    Named(String),
+    /// A user template: `{ name = "…", spheres = [{ center = [x, y, z], radius = r }, …] }`
+    /// (any length unit: clumps are scaled to the volume of the sphere they replace).
+    Custom(ClumpTemplate),
+}
+
+impl Default for TemplateSource {
+    fn default() -> Self {
+        TemplateSource::Named("thesis-angular".into())
+    }
+}
+
+/// The built-in template names.
+pub const BUILTIN_TEMPLATES: &[&str] = &["thesis-angular"];
+
+/// `[clumps]` of a config: a fraction of the generated spheres replaced by clumps of one
+/// template, each of the volume of the sphere it replaces, centred on it, with a uniformly
+/// random orientation (thesis Sec. 3.3.2; App. A.4 `clump replace 1 angular_particle frac_cl`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClumpReplacement {
+    /// The template (default `"thesis-angular"`).
+    #[serde(default)]
+    pub template: TemplateSource,
+    /// Fraction of the spheres replaced, in [0, 1] (App. A.4 `frac_cl`; 1 = every sphere).
+    pub fraction: f64,
+    /// Seed of the choice of spheres and of the orientations.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+impl ClumpReplacement {
+    /// Checks the fraction and the template; `field` names the section (e.g. `clumps`).
+    pub fn validate(&self, field: &str) -> Result<(), DemError> {
+        check_range(&format!("{field}.fraction"), self.fraction, 0.0, 1.0, false, false)?;
+        self.template(field)?.validate(&format!("{field}.template"))
+    }
+
+    /// The template itself.
+    pub fn template(&self, field: &str) -> Result<ClumpTemplate, DemError> {
+        match &self.template {
+            TemplateSource::Named(n) if n == "thesis-angular" => Ok(ClumpTemplate::thesis_angular()),
+            TemplateSource::Named(n) => Err(DemError::InvalidSetup(format!(
+                "{field}.template = \"{n}\" is not a built-in template (built-in: {}; or give a table \
+                 {{ name, spheres = [{{ center, radius }}, …] }})",
+                BUILTIN_TEMPLATES.join(", ")
+            ))),
+            TemplateSource::Custom(t) => Ok(t.clone()),
+        }
+    }
+
+    /// The shape of the template (mass properties computed once).
+    pub fn shape(&self, field: &str) -> Result<ClumpShape, DemError> {
+        ClumpShape::new(self.template(field)?)
+    }
+
+    /// How many of `n` spheres are replaced: n × fraction rounded half up (App. A.4's
+    /// `n_cl`).
+    pub fn count(&self, n: usize) -> usize {
+        let x = n as f64 * self.fraction;
+        let whole = x.floor();
+        ((if x - whole >= 0.5 { whole + 1.0 } else { whole }) as usize).min(n)
+    }
+
+    /// For each of `n` spheres, `Some(orientation)` if it becomes a clump: a seeded random
+    /// choice of [`ClumpReplacement::count`] spheres and uniformly random orientations.
+    pub fn plan(&self, n: usize) -> Vec<Option<Quat>> {
+        use rand::{RngExt, SeedableRng, seq::SliceRandom};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(self.seed);
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(&mut rng);
+        let mut out = vec![None; n];
+        for &k in &order[..self.count(n)] {
+            out[k] = Some(quat::uniform_random([rng.random(), rng.random(), rng.random()]));
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -461,6 +545,33 @@ mod tests {
         // Scaled to the volume of a sphere of diameter 5 mm.
         let f = s.scale_for_volume(0.005);
         assert!((p.volume * f.powi(3) - PI / 6.0 * 0.005f64.powi(3)).abs() < 1e-20);
+    }
+
+    #[test]
+    fn replacement_counts_round_half_up_and_choose_reproducibly() {
+        let mut r = ClumpReplacement { template: TemplateSource::default(), fraction: 0.25, seed: 3 };
+        assert_eq!(r.count(10), 3); // 2.5 → 3, as App. A.4
+        assert_eq!(r.count(9), 2); // 2.25 → 2
+        r.fraction = 1.0;
+        assert_eq!(r.count(6665), 6665);
+        r.fraction = 0.3;
+        let plan = r.plan(1000);
+        assert_eq!(plan.iter().filter(|p| p.is_some()).count(), 300);
+        assert_eq!(plan, r.plan(1000));
+        r.seed = 4;
+        assert_ne!(plan, r.plan(1000));
+        r.fraction = 1.5;
+        assert!(r.validate("clumps").unwrap_err().to_string().contains("clumps.fraction"));
+        r.fraction = 0.5;
+        r.template = TemplateSource::Named("cube".into());
+        let e = r.validate("clumps").unwrap_err().to_string();
+        assert!(e.contains("clumps.template") && e.contains("thesis-angular"), "{e}");
+        let t: ClumpReplacement = toml::from_str(
+            "fraction = 1.0\n[template]\nname = \"pair\"\nspheres = [{ center = [0, 0, 0], radius = 0.5 }, { center = [0.6, 0, 0], radius = 0.5 }]",
+        )
+        .unwrap();
+        assert!(matches!(t.template, TemplateSource::Custom(_)));
+        t.validate("clumps").unwrap();
     }
 
     #[test]

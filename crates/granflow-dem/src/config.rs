@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use crate::clump::ClumpReplacement;
 use crate::contact::hertz::check_calibrated_restitution;
 use crate::contact::{ContactModel, HertzDamping};
 use crate::domain::Domain;
@@ -48,6 +49,10 @@ pub struct RunConfig {
     pub cylinders: Vec<CylinderWall>,
     /// Initial particles.
     pub particles: ParticleSource,
+    /// A fraction of the initial (non-fixed) spheres replaced by rigid clumps of the same
+    /// volume (`[clumps]`; none by default).
+    #[serde(default)]
+    pub clumps: Option<ClumpReplacement>,
     /// Run length and time step.
     pub run: RunSection,
     /// Output cadence.
@@ -191,6 +196,9 @@ impl RunConfig {
     fn validate_static(&self) -> Result<(), DemError> {
         let cfg = self;
         cfg.domain.validate()?;
+        if let Some(c) = &cfg.clumps {
+            c.validate("clumps")?;
+        }
         match &cfg.contact {
             ContactModel::Hooke(p) => p.validate()?,
             ContactModel::HertzMindlin { damping: HertzDamping::Calibrated, .. } => {
@@ -404,11 +412,22 @@ impl RunConfig {
         } else {
             None
         };
+        let (shape, mut plan) = match &cfg.clumps {
+            Some(c) => (Some(c.shape("clumps")?), c.plan(fixed.iter().filter(|&&f| !f).count()).into_iter()),
+            None => (None, Vec::new().into_iter()),
+        };
         for (mut s, f) in specs.into_iter().zip(fixed) {
             if f {
                 s.group = fixed_group.expect("fixed group exists");
+                sim.add_particle(s)?;
+                continue;
             }
-            sim.add_particle(s)?;
+            let clump = plan.next().flatten().map(|q| (shape.as_ref().expect("a shape with a plan"), q));
+            if clump.is_some() {
+                // A clump takes the next free ids (its members'), not a data file's atom id.
+                s.id = None;
+            }
+            sim.add_sphere_or_clump(s, clump)?;
         }
         match (cfg.run.time_step, cfg.run.safety_factor) {
             (Some(dt), None) => sim.set_explicit_time_step(

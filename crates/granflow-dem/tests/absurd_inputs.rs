@@ -40,11 +40,29 @@ fn the_test_config_and_the_shipped_examples_build() {
     builds(&config(HOOKE, FLOOR));
     builds(&config("law = \"hertz-mindlin\"\ndamping = \"pfc\"", FLOOR));
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/dem/");
-    for name in ["granular-gas.toml", "settling-polydisperse.toml"] {
+    for name in ["granular-gas.toml", "settling-polydisperse.toml", "settling-angular.toml"] {
         let text = std::fs::read_to_string(format!("{dir}{name}")).expect("example");
         let cfg: RunConfig = toml::from_str(&text).expect("parse example");
         cfg.build(None).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
+}
+
+#[test]
+fn a_clumps_section_is_checked_before_anything_is_built() {
+    let base = config(HOOKE, FLOOR);
+    let e = refused(&format!("{base}\n[clumps]\nfraction = 1.2\n"));
+    assert!(e.contains("clumps.fraction") && e.contains("[0, 1]"), "{e}");
+    let e = refused(&format!("{base}\n[clumps]\nfraction = 0.5\ntemplate = \"tetrahedron\"\n"));
+    assert!(e.contains("clumps.template") && e.contains("thesis-angular"), "{e}");
+    let e = refused(&format!(
+        "{base}\n[clumps]\nfraction = 0.5\n[clumps.template]\nname = \"apart\"\nspheres = [{{ center = [0, 0, 0], radius = 0.5 }}, {{ center = [3, 0, 0], radius = 0.5 }}]\n"
+    ));
+    assert!(e.contains("clumps.template.spheres[1]") && e.contains("connected"), "{e}");
+    let text = format!("{base}\n[clumps]\nfraction = 0.5\n");
+    let cfg: RunConfig = toml::from_str(&text).unwrap();
+    let sim = cfg.build(None).unwrap();
+    let spheres = sim.particles.len() - 3 * sim.bodies().len();
+    assert!(!sim.bodies().is_empty() && spheres > 0, "half the spheres become clumps");
 }
 
 /// Sweep finding 4: calibrated damping with ε = 1e-300 hung in `tsuji_alpha`.

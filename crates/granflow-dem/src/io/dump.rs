@@ -19,18 +19,25 @@ fn header(w: &mut impl Write, sim: &Simulation, what: &str, count: usize) -> std
 }
 
 /// Writes one particle snapshot. `type` is the group index + 1 (LAMMPS types are 1-based).
-/// Columns: id type x y z vx vy vz radius omegax omegay omegaz fx fy fz (SI units).
+/// Columns: id type x y z vx vy vz radius omegax omegay omegaz fx fy fz (SI units), then
+/// `mol` (the rigid body: a clump's id for its members, the sphere's own id otherwise) and
+/// `quatw quati quatj quatk` (the body's orientation, identity for single spheres), which OVITO
+/// reads as Molecule Identifier and Orientation.
 pub fn write_particles(w: &mut impl Write, sim: &Simulation) -> std::io::Result<()> {
     let p = &sim.particles;
     header(w, sim, "ATOMS", p.len())?;
-    writeln!(w, "ITEM: ATOMS id type x y z vx vy vz radius omegax omegay omegaz fx fy fz")?;
+    writeln!(
+        w,
+        "ITEM: ATOMS id type x y z vx vy vz radius omegax omegay omegaz fx fy fz mol quatw quati quatj quatk"
+    )?;
     let mut order: Vec<usize> = (0..p.len()).collect();
     order.sort_by_key(|&k| p.id[k]);
     for k in order {
         let (x, v, o, f) = (p.position[k], p.velocity[k], p.spin[k], p.force[k]);
+        let q = sim.clump_of(k).map_or(crate::quat::IDENTITY, |b| sim.bodies().orientation[b]);
         writeln!(
             w,
-            "{} {} {} {} {} {} {} {} {} {} {} {} {} {} {}",
+            "{} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {}",
             p.id[k],
             p.group[k] + 1,
             x[0],
@@ -45,7 +52,12 @@ pub fn write_particles(w: &mut impl Write, sim: &Simulation) -> std::io::Result<
             o[2],
             f[0],
             f[1],
-            f[2]
+            f[2],
+            p.body[k],
+            q[0],
+            q[1],
+            q[2],
+            q[3]
         )?;
     }
     Ok(())

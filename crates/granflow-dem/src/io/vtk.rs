@@ -1,6 +1,8 @@
 //! Legacy VTK (`.vtk`, ASCII POLYDATA) particle snapshots for ParaView: one vertex per sphere
-//! with point data `id`, `group`, `radius`, `velocity`, `angular_velocity` and `force`
-//! (use a Glyph filter scaled by `radius` to draw spheres).
+//! with point data `id`, `body` (a clump's id for its members, the sphere's own id otherwise),
+//! `group`, `radius`, `velocity`, `angular_velocity`, `force` and `orientation` (the body's
+//! quaternion w, x, y, z; identity for single spheres). Use a Glyph filter scaled by `radius` to
+//! draw the spheres (a clump shows as its member spheres; colour by `body`).
 
 use std::io::Write;
 
@@ -25,6 +27,10 @@ pub fn write_particles(w: &mut impl Write, sim: &Simulation) -> std::io::Result<
     for id in &p.id {
         writeln!(w, "{id}")?;
     }
+    writeln!(w, "SCALARS body int 1\nLOOKUP_TABLE default")?;
+    for b in &p.body {
+        writeln!(w, "{b}")?;
+    }
     writeln!(w, "SCALARS group int 1\nLOOKUP_TABLE default")?;
     for g in &p.group {
         writeln!(w, "{g}")?;
@@ -38,6 +44,11 @@ pub fn write_particles(w: &mut impl Write, sim: &Simulation) -> std::io::Result<
         for v in col.iter() {
             writeln!(w, "{} {} {}", v[0], v[1], v[2])?;
         }
+    }
+    writeln!(w, "SCALARS orientation double 4\nLOOKUP_TABLE default")?;
+    for k in 0..n {
+        let q = sim.clump_of(k).map_or(crate::quat::IDENTITY, |b| sim.bodies().orientation[b]);
+        writeln!(w, "{} {} {} {}", q[0], q[1], q[2], q[3])?;
     }
     Ok(())
 }

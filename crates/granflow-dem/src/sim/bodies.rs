@@ -282,6 +282,68 @@ impl Simulation {
         Ok(self.bodies.len() - 1)
     }
 
+    /// Adds the sphere `s`, or, with `clump = Some((shape, orientation))`, a clump of `shape`
+    /// with the sphere's volume in its place (centroid at its centre, template orientation
+    /// `orientation`, the sphere's species, density and velocity; its spin as the clump's
+    /// angular velocity), as a `[clumps]` replacement does. Returns the sphere's index or the
+    /// clump's first member's.
+    pub fn add_sphere_or_clump(
+        &mut self,
+        s: ParticleSpec,
+        clump: Option<(&ClumpShape, Quat)>,
+    ) -> Result<usize, DemError> {
+        let Some((shape, q)) = clump else {
+            return self.add_particle(s);
+        };
+        if s.group != 0 || s.id.is_some() {
+            return Err(DemError::InvalidSetup(
+                "a sphere replaced by a clump must be in group 0 and take the next free id".into(),
+            ));
+        }
+        check_range("particle.radius", s.radius, 0.0, f64::INFINITY, true, true)?;
+        let mut c = ClumpSpec::new(shape, shape.scale_for_volume(2.0 * s.radius), s.position, q);
+        c.species = s.species;
+        c.density = s.density;
+        c.velocity = s.velocity;
+        c.angular_velocity = s.spin;
+        let b = self.add_clump(&c)?;
+        let first = self.bodies.member_start[b] as usize;
+        Ok(self.member_index[first] as usize)
+    }
+
+    /// Scales clump `b` by `factor` about its centre of mass (member radii and offsets ×f,
+    /// mass and volume ×f³, inertia ×f⁵; the angular velocity is kept), e.g. to grow a loose
+    /// packing as [`Simulation::set_radius`] does for spheres.
+    pub fn scale_clump(&mut self, b: usize, factor: f64) -> Result<(), DemError> {
+        check_range("clump scale factor", factor, 0.0, 1e6, true, false)?;
+        if b >= self.bodies.len() {
+            return Err(DemError::InvalidSetup(format!("no clump {b}")));
+        }
+        let (f3, f5) = (factor.powi(3), factor.powi(5));
+        let bd = &mut self.bodies;
+        bd.mass[b] *= f3;
+        bd.volume[b] *= f3;
+        bd.inertia[b] = scale(bd.inertia[b], f5);
+        bd.angular_momentum[b] = scale(bd.angular_momentum[b], f5);
+        let r = quat::to_matrix(bd.orientation[b]);
+        for j in bd.members(b) {
+            bd.member_offsets[j] = scale(bd.member_offsets[j], factor);
+            let arm = quat::mat_vec(&r, bd.member_offsets[j]);
+            self.member_arms[j] = arm;
+            let k = self.member_index[j] as usize;
+            let p = &mut self.particles;
+            p.radius[k] *= factor;
+            p.mass[k] *= f3;
+            p.inv_mass[k] = 1.0 / p.mass[k];
+            p.position[k] = add(add(bd.position[b], arm), bd.member_images[j]);
+            p.velocity[k] = add(bd.velocity[b], cross(bd.angular_velocity[b], arm));
+            self.eff_inv_mass[k] = 1.0 / bd.mass[b];
+        }
+        self.list_valid = false;
+        self.forces_valid = false;
+        Ok(())
+    }
+
     /// Drops the last `n` spheres added (undoing a clump whose later member was refused).
     fn remove_last_particles(&mut self, n: usize) {
         for _ in 0..n {
