@@ -544,3 +544,48 @@ fn members_of_one_clump_do_not_touch_each_other() {
     assert!(sim.set_particle_group(0, g).unwrap_err().to_string().contains("member of clump"));
     assert!(sim.set_radius(0, 0.02).is_err());
 }
+
+/// A clump crossing a periodic boundary keeps its shape (member separations by minimum image
+/// equal the template's) and collides with a clump on the other side of the boundary.
+#[test]
+fn clumps_cross_periodic_boundaries_whole_and_collide_across_them() {
+    let shape = ClumpShape::new(ClumpTemplate::thesis_angular()).unwrap();
+    let domain = Domain { lo: [0.0; 3], hi: [0.1; 3], periodic: [true; 3] };
+    let mut cfg = SimConfig::new(domain, Material::thesis_table_3_1(), 0.01);
+    cfg.contact = hooke(500.0, 0.0, 0.0);
+    let mut sim = Simulation::new(cfg).unwrap();
+    let s = shape.scale_for_volume(0.01);
+    let mut a = ClumpSpec::new(&shape, s, [0.092, 0.05, 0.05], quat::uniform_random([0.3, 0.6, 0.1]));
+    a.velocity = [0.5, 0.0, 0.0];
+    a.angular_velocity = [0.0, 10.0, 3.0];
+    sim.add_clump(&a).unwrap();
+    let mut b = ClumpSpec::new(&shape, s, [0.012, 0.051, 0.049], quat::uniform_random([0.8, 0.2, 0.5]));
+    b.velocity = [-0.5, 0.0, 0.0];
+    sim.add_clump(&b).unwrap();
+    sim.set_time_step(0.02 * sim.critical_time_step()).unwrap();
+    let p0 = sim.momentum();
+    let separation = |sim: &Simulation, i: usize, j: usize| {
+        let d = sim.config().domain.minimum_image(sub(sim.particles.position[i], sim.particles.position[j]));
+        norm(d)
+    };
+    let template: Vec<f64> = (0..3).map(|j| separation(&sim, 0, j)).collect();
+    let mut contacts = 0;
+    while sim.time() < 0.2 {
+        sim.step().unwrap();
+        contacts += sim.thermo().contacts;
+        for (j, &t) in template.iter().enumerate() {
+            let (i0, ij) = (sim.index_of(1).unwrap(), sim.index_of(1 + j as u32).unwrap());
+            assert!((separation(&sim, i0, ij) - t).abs() < 1e-12, "clump 0 deformed");
+        }
+    }
+    assert!(contacts > 0, "the clumps meet across the boundary");
+    let bd = sim.bodies();
+    assert!(bd.velocity[0][0] < 0.0 && bd.velocity[1][0] > 0.0, "they bounced: {:?}", bd.velocity);
+    for (c, x) in bd.position.iter().flatten().enumerate() {
+        assert!((-0.01..0.11).contains(x), "centre {c} wrapped into the box: {x}");
+    }
+    let p = sim.momentum();
+    for c in 0..3 {
+        assert!((p[c] - p0[c]).abs() < 1e-15, "momentum {p:?} from {p0:?}");
+    }
+}
