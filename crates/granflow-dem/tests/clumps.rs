@@ -539,6 +539,10 @@ fn members_of_one_clump_do_not_touch_each_other() {
     assert_eq!(sim.thermo().contacts, 0);
     assert_eq!(sim.bodies().force[0], [0.0; 3]);
     assert_eq!(sim.particles.body, vec![1, 1, 1]);
+    // The members' volumes, each times its share, sum to the clump's volume.
+    let v: f64 = (0..3).map(|k| sim.volume_share(k) * 4.0 / 3.0 * PI * sim.particles.radius[k].powi(3)).sum();
+    assert!((v - sim.bodies().volume[0]).abs() < 1e-15 * v.max(1e-30) + 1e-20);
+    assert!(sim.volume_share(0) < 1.0 && sim.volume_share(0) > 0.9);
     // A member cannot leave its clump's motion or change its size.
     let g = sim.add_group("plate", granflow_dem::Motion::Prescribed, [0.0; 3]);
     assert!(sim.set_particle_group(0, g).unwrap_err().to_string().contains("member of clump"));

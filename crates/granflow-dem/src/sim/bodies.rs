@@ -403,6 +403,30 @@ impl Simulation {
         }
     }
 
+    /// The share of its own sphere's volume that sphere `index` adds to the solid volume: 1 for
+    /// a single sphere; for a clump member V_clump / Σ V_member spheres (< 1 where members
+    /// overlap), the same for every member of a clump, so that member volumes (or slices of
+    /// them, as in a layer's solid fraction, thesis Eq. 3.11) sum to the clump's true volume.
+    /// The overlap is spread over the members in proportion to their volumes: exact for whole
+    /// clumps, an approximation for slices through one.
+    pub fn volume_share(&self, index: usize) -> f64 {
+        match self.clump_of[index] {
+            NO_BODY => 1.0,
+            b => {
+                let b = b as usize;
+                let bd = &self.bodies;
+                let spheres: f64 = bd
+                    .members(b)
+                    .map(|j| {
+                        let r = self.particles.radius[self.member_index[j] as usize];
+                        4.0 / 3.0 * std::f64::consts::PI * r * r * r
+                    })
+                    .sum();
+                bd.volume[b] / spheres
+            }
+        }
+    }
+
     /// The contact (effective) mass of sphere `k`: its clump's mass for a member.
     pub(crate) fn contact_mass(&self, k: usize) -> f64 {
         match self.clump_of[k] {
