@@ -117,8 +117,9 @@ pub(crate) fn rotate_free(q: Quat, l: Vec3, inertia: Vec3, dt: f64) -> Quat {
         let mut e = [c, 0.0, 0.0, 0.0];
         e[1 + k] = s;
         q = quat::mul(q, e);
-        // The body-frame L turns by −θ about axis k.
-        let (st, ct) = theta.sin_cos();
+        // The body-frame L turns by −θ about axis k (sin θ, cos θ by the double-angle
+        // identities: one sin_cos per sub-step).
+        let (st, ct) = (2.0 * s * c, c * c - s * s);
         let (i, j) = ((k + 1) % 3, (k + 2) % 3);
         let (li, lj) = (lb[i], lb[j]);
         lb[i] = ct * li + st * lj;
@@ -441,19 +442,26 @@ impl Simulation {
         if self.bodies.is_empty() {
             return;
         }
+        use rayon::prelude::*;
         let bd = &mut self.bodies;
-        for b in 0..bd.len() {
-            let im = 1.0 / bd.mass[b];
-            let f = bd.force[b];
-            let v = &mut bd.velocity[b];
+        // Each clump on its own (no sums across clumps), so the parallel split changes no bit.
+        let state = bd
+            .velocity
+            .par_iter_mut()
+            .zip(bd.angular_momentum.par_iter_mut())
+            .zip(bd.position.par_iter_mut())
+            .zip(bd.orientation.par_iter_mut())
+            .zip(bd.angular_velocity.par_iter_mut());
+        let given = bd.force.par_iter().zip(&bd.torque).zip(&bd.mass).zip(&bd.inertia);
+        state.zip(given).with_min_len(512).for_each(|(((((v, l), x), q), w), (((f, t), m), i))| {
+            let im = 1.0 / m;
             *v =
                 [v[0] + h * (f[0] * im + g[0]), v[1] + h * (f[1] * im + g[1]), v[2] + h * (f[2] * im + g[2])];
-            bd.angular_momentum[b] = axpy(bd.angular_momentum[b], h, bd.torque[b]);
-            bd.position[b] = axpy(bd.position[b], dt, bd.velocity[b]);
-            bd.orientation[b] = rotate_free(bd.orientation[b], bd.angular_momentum[b], bd.inertia[b], dt);
-            bd.angular_velocity[b] =
-                Bodies::omega_of(bd.inertia[b], bd.orientation[b], bd.angular_momentum[b]);
-        }
+            *l = axpy(*l, h, *t);
+            *x = axpy(*x, dt, *v);
+            *q = rotate_free(*q, *l, *i, dt);
+            *w = Bodies::omega_of(*i, *q, *l);
+        });
         self.refresh_member_arms();
         self.place_members(true);
     }
@@ -490,31 +498,43 @@ impl Simulation {
         if self.bodies.is_empty() {
             return;
         }
+        use rayon::prelude::*;
         let bd = &mut self.bodies;
-        let p = &self.particles;
-        for b in 0..bd.len() {
-            let mut f = [0.0; 3];
-            let mut t = [0.0; 3];
-            for j in bd.member_start[b] as usize..bd.member_start[b + 1] as usize {
-                let k = self.member_index[j] as usize;
-                f = add(f, p.force[k]);
-                t = add(t, add(cross(self.member_arms[j], p.force[k]), p.torque[k]));
-            }
-            bd.force[b] = f;
-            bd.torque[b] = t;
-            if let Some((h, g)) = kick {
-                let im = 1.0 / bd.mass[b];
-                let v = &mut bd.velocity[b];
-                *v = [
-                    v[0] + h * (f[0] * im + g[0]),
-                    v[1] + h * (f[1] * im + g[1]),
-                    v[2] + h * (f[2] * im + g[2]),
-                ];
-                bd.angular_momentum[b] = axpy(bd.angular_momentum[b], h, t);
-                bd.angular_velocity[b] =
-                    Bodies::omega_of(bd.inertia[b], bd.orientation[b], bd.angular_momentum[b]);
-            }
-        }
+        let (p, index, arms) = (&self.particles, &self.member_index, &self.member_arms);
+        let starts = &bd.member_start;
+        let state = bd
+            .force
+            .par_iter_mut()
+            .zip(bd.torque.par_iter_mut())
+            .zip(bd.velocity.par_iter_mut())
+            .zip(bd.angular_momentum.par_iter_mut())
+            .zip(bd.angular_velocity.par_iter_mut());
+        let given = bd.mass.par_iter().zip(&bd.inertia).zip(&bd.orientation);
+        // Each clump sums its own members in member order: no sum spans clumps, so the
+        // parallel split changes no bit.
+        state.zip(given).enumerate().with_min_len(512).for_each(
+            |(b, (((((fb, tb), v), l), w), ((m, i), q)))| {
+                let mut f = [0.0; 3];
+                let mut t = [0.0; 3];
+                for j in starts[b] as usize..starts[b + 1] as usize {
+                    let k = index[j] as usize;
+                    f = add(f, p.force[k]);
+                    t = add(t, add(cross(arms[j], p.force[k]), p.torque[k]));
+                }
+                *fb = f;
+                *tb = t;
+                if let Some((h, g)) = kick {
+                    let im = 1.0 / m;
+                    *v = [
+                        v[0] + h * (f[0] * im + g[0]),
+                        v[1] + h * (f[1] * im + g[1]),
+                        v[2] + h * (f[2] * im + g[2]),
+                    ];
+                    *l = axpy(*l, h, t);
+                    *w = Bodies::omega_of(*i, *q, *l);
+                }
+            },
+        );
         if kick.is_some() {
             self.place_members(false);
         }
