@@ -12,6 +12,7 @@
 //! | [`driver`] | the phase sequence every cell follows, [`driver::Experiment`] and the run loop with checkpoints |
 //! | [`plane_shear`] | the plane-shear cell of thesis Sec. 3.2 (App. A.1, A.3) |
 //! | [`chute`] | the inclined chute of thesis Sec. 3.4 (App. A.2, A.3) |
+//! | [`ring_shear`] | the ring shear cell of thesis Sec. 3.3 (App. A.4) and the cylindrical shear cell of Sec. 5.3.1 |
 //! | [`servo`] | stress control by the servo law of thesis Eq. 3.4 |
 //! | [`measure`] | slab stress (contact + kinetic, Eq. 3.5), layer profiles (Eq. 3.6, 3.11), coordination, sliding |
 //! | [`steady`] | block averaging (Flyvbjerg–Petersen), steady-state detection |
@@ -20,5 +21,6 @@ pub mod chute;
 pub mod driver;
 pub mod measure;
 pub mod plane_shear;
+pub mod ring_shear;
 pub mod servo;
 pub mod steady;

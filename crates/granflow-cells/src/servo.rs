@@ -247,9 +247,88 @@ impl StressServo {
     }
 }
 
+/// The ring-shear servo of thesis Eq. 3.7 (modified from Campbell 2005; App. A.4 `servo`):
+/// the top plate moves along z at
+/// u_Z = f_s ω_z R min((σ_Z^m − σ_Z^a)/σ_Z^a, (σ_Z^m − σ_Z^a)/|σ_Z^m − σ_Z^a|),
+/// with σ_Z^m = F_SC/A_h the measured stress on the plate (its z load over its horizontal area),
+/// σ_Z^a the applied one, ω_z the bottom plate's prescribed angular velocity and R the mean
+/// radius. The `min` of the listing is a clamp: App. A.4 takes f_s ω_z R times the relative
+/// error where |error| < 1 and times its sign elsewhere, so that the plate never moves faster
+/// than f_s ω_z R; this is what is implemented (the printed `min` would, for a negative error
+/// below −1, give the error itself). In a steady state the plate's mean velocity is zero, so
+/// the time mean of the (clamped) relative error is zero: σ_Z^m averages to σ_Z^a while the
+/// error stays inside the clamp.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlateServo {
+    /// Applied stress σ_Z^a, Pa (> 0).
+    pub applied_stress: f64,
+    /// Horizontal area A_h of the plate, m².
+    pub area: f64,
+    /// Speed scale f_s ω_z R, m/s (> 0): the plate's speed at a relative error of ±1.
+    pub speed: f64,
+    /// σ_Z^m at the last force pass, Pa.
+    pub measured_stress: f64,
+    /// The plate velocity u_Z set for the current step, m/s.
+    pub velocity: f64,
+}
+
+impl PlateServo {
+    /// A servo holding `applied_stress` (Pa) on a plate of area `area` (m²) with the speed scale
+    /// f_s ω_z R = `coefficient` × |`angular_velocity`| × `mean_radius`.
+    pub fn new(
+        applied_stress: f64,
+        area: f64,
+        coefficient: f64,
+        angular_velocity: f64,
+        mean_radius: f64,
+    ) -> Result<Self, DemError> {
+        check_range("control.sigma_z", applied_stress, 0.0, f64::INFINITY, true, true)?;
+        let speed = coefficient * angular_velocity.abs() * mean_radius;
+        check_range(
+            "control.servo_coefficient × |shear.angular_velocity| × R",
+            speed,
+            0.0,
+            f64::INFINITY,
+            true,
+            true,
+        )?;
+        Ok(Self { applied_stress, area, speed, measured_stress: 0.0, velocity: 0.0 })
+    }
+
+    /// u_Z of Eq. 3.7 for a measured stress `measured` (Pa), m/s (positive: upwards, away from
+    /// the sample).
+    pub fn plate_velocity(&self, measured: f64) -> f64 {
+        let error = (measured - self.applied_stress) / self.applied_stress;
+        self.speed * error.clamp(-1.0, 1.0)
+    }
+
+    /// Reads the plate's z load from the last force pass and sets its velocity for the coming
+    /// step (translation along z only, no rotation: the top plate is held against rotation).
+    pub fn before_step(&mut self, sim: &mut Simulation, plate: GroupId) -> Result<(), DemError> {
+        self.measured_stress = sim.group_load(plate).force[2] / self.area;
+        self.velocity = self.plate_velocity(self.measured_stress);
+        sim.set_group_velocity(plate, [0.0, 0.0, self.velocity], [0.0; 3])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn plate_servo_follows_eq_3_7_and_clamps_at_its_speed_scale() {
+        // f_s ω_z R = 4.25 × 20 × 0.15 = 12.75 m/s (App. A.4).
+        let s = PlateServo::new(150e3, 0.0377, 4.25, 20.0, 0.15).unwrap();
+        assert!((s.speed - 12.75).abs() < 1e-12);
+        // 1 % too high: up at 1 % of the scale; twice the stress or more: the full scale.
+        assert!((s.plate_velocity(151.5e3) - 0.1275).abs() < 1e-12);
+        assert_eq!(s.plate_velocity(300e3), 12.75);
+        assert_eq!(s.plate_velocity(1e9), 12.75);
+        // No load: down at the full scale; at the applied stress: at rest.
+        assert_eq!(s.plate_velocity(0.0), -12.75);
+        assert_eq!(s.plate_velocity(150e3), 0.0);
+        assert!(PlateServo::new(-1.0, 1.0, 1.0, 1.0, 1.0).is_err());
+    }
 
     #[test]
     fn hertz_plane_inverse_and_stiffness() {
