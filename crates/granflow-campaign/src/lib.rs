@@ -54,6 +54,9 @@ pub enum CellKind {
     PlaneShear,
     /// The inclined chute (thesis Sec. 3.4), `granflow dem chute`.
     Chute,
+    /// The ring shear cell (thesis Sec. 3.3) or the cylindrical shear cell (Sec. 5.3.1),
+    /// `granflow dem ring-shear`.
+    RingShear,
 }
 
 impl CellKind {
@@ -62,6 +65,7 @@ impl CellKind {
         match self {
             CellKind::PlaneShear => "plane-shear",
             CellKind::Chute => "chute",
+            CellKind::RingShear => "ring-shear",
         }
     }
 }

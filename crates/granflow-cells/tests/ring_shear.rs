@@ -75,9 +75,12 @@ fn resume_from_a_checkpoint_is_bit_identical() {
     assert_eq!(a.to_checkpoint(&[]).unwrap(), b.to_checkpoint(&[]).unwrap());
 }
 
+/// A change to a config and the field its error must name.
+type Hostile = (&'static str, Box<dyn Fn(&mut RingShearConfig)>);
+
 #[test]
 fn hostile_configs_are_refused_naming_the_field_and_range() {
-    let cases: Vec<(&str, Box<dyn Fn(&mut RingShearConfig)>)> = vec![
+    let cases: Vec<Hostile> = vec![
         ("cell.diameter", Box::new(|c| c.cell.diameter = f64::NAN)),
         ("cell.diameter", Box::new(|c| c.cell.diameter = -1.0)),
         ("cell.outer_radius", Box::new(|c| c.cell.outer_radius = 1e308)),
@@ -196,4 +199,36 @@ fn table_3_3_case_12_void_ratio_from_its_own_numbers() {
     let e = area * (0.0501 - 0.005) / vs - 1.0;
     // The table prints three digits.
     assert!((e - 0.845).abs() < 0.001, "{e}");
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    // 4200 flowing spheres + 2 × 352 plate spheres: more than two force chunks
+    // (granflow_dem::FORCE_CHUNK = 2048).
+    let mut c = RingShearConfig::new(0.005, 0.07, 0.04, 5e4, 30.0);
+    c.cell.particles = 4200;
+    c.cell.height = 0.055;
+    c.procedure.growth_stages = 2;
+    c.procedure.growth_steps = 20;
+    c.procedure.consolidation_steps = 20;
+    c.shear.increments = 1;
+    c.shear.increment_steps = 20;
+    c.measure.sample_every = 5;
+    c.measure.record_samples = 2;
+    c.shear.min_average_time = 0.001;
+    let cell = RingShearCell::new(c).unwrap();
+    assert!(cell.sim.particles.len() > 2 * granflow_dem::FORCE_CHUNK, "{}", cell.sim.particles.len());
+    let run = |threads: usize| {
+        let mut x = cell.clone();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| x.advance(100).unwrap());
+        assert_eq!(x.phase(), Phase::Shearing);
+        x.to_checkpoint(&[]).unwrap()
+    };
+    let one = run(1);
+    assert!(one == run(2), "2 threads differ from 1");
+    assert!(one == run(3), "3 threads differ from 1");
 }

@@ -23,9 +23,10 @@ use granflow_campaign::{
 };
 use granflow_cells::chute::ChuteConfig;
 use granflow_cells::plane_shear::{PlaneShearCell, PlaneShearConfig};
+use granflow_cells::ring_shear::RingShearConfig;
 use serde::{Deserialize, Serialize};
 
-use crate::dem::{chute, plane_shear};
+use crate::dem::{chute, plane_shear, ring_shear};
 use crate::output::{Reuse, atomic_write, prepare_out_dir, write_json};
 use crate::settings::SetArgs;
 
@@ -204,6 +205,10 @@ fn check_point_config(cell: CellKind, table: toml::Table) -> anyhow::Result<()> 
             let c: ChuteConfig = granflow_config::from_table(table, "point")?;
             c.validate()?;
         }
+        CellKind::RingShear => {
+            let c: RingShearConfig = granflow_config::from_table(table, "point")?;
+            c.validate()?;
+        }
     }
     Ok(())
 }
@@ -293,6 +298,17 @@ fn run_point(out: &Path, record: &CampaignRecord, p: &PointSpec, args: &Args) ->
             quiet: true,
             set: SetArgs::default(),
             force,
+        }),
+        CellKind::RingShear => ring_shear::run(ring_shear::Args {
+            config,
+            out: pdir,
+            resume,
+            threads: 1,
+            checkpoint_every: args.checkpoint_every,
+            quiet: true,
+            set: SetArgs::default(),
+            force,
+            allow_large_time_step: false,
         }),
     }
 }

@@ -308,3 +308,64 @@ impl RingShearCell {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use granflow_dem::{Domain, Material, ParticleSpec, SimConfig};
+
+    /// Eq. 3.10 against an analytic linear profile: spheres (small against a layer) at the layer
+    /// centres of an annulus move with u_θ = Ω(z) r, Ω falling linearly from ω at the bottom
+    /// plate's centres (z = d/2) to 0 at the top plate's (z = d/2 + H_d). The grid's layer Ω
+    /// and the profile slope then give R ω/H_d — Eq. 3.10 — and the local rate r̄ ω/H_d.
+    #[test]
+    fn a_linear_profile_gives_eq_3_10() {
+        let (d, ri, ro, omega) = (0.005, 0.02, 0.04, 30.0);
+        let grid = Grid {
+            inner_radius: ri,
+            outer_radius: ro,
+            radial_bins: 4,
+            base: d,
+            thickness: 0.0055,
+            layers: 6,
+        };
+        let hd = d + 6.0 * grid.thickness; // top plate centres at z = d/2 + H_d, just above the grid
+        let z0 = 0.5 * d;
+        let domain = Domain { lo: [-0.05, -0.05, 0.0], hi: [0.05, 0.05, 0.05], periodic: [false; 3] };
+        let mut sim = Simulation::new(SimConfig::new(domain, Material::thesis_table_3_1(), d)).unwrap();
+        for l in 0..grid.layers {
+            let z = grid.layer_center(l);
+            let w = omega * (1.0 - (z - z0) / hd);
+            for b in 0..grid.radial_bins {
+                let (lo, hi) = grid.bin_edges(b);
+                let r = 0.5 * (lo + hi);
+                for k in 0..12 {
+                    let t = k as f64 * std::f64::consts::PI / 6.0 + 0.1 * b as f64;
+                    let mut s = ParticleSpec::new([r * t.cos(), r * t.sin(), z], 1e-4);
+                    s.velocity = [-w * r * t.sin(), w * r * t.cos(), 0.0];
+                    sim.add_particle(s).unwrap();
+                }
+            }
+        }
+        let mut cells = vec![RingBin::default(); grid.cells()];
+        grid.accumulate(&sim, &mut cells);
+        let layers = grid.layer_sums(&cells);
+        let zc: Vec<f64> = (0..grid.layers).map(|l| grid.layer_center(l)).collect();
+        let om: Vec<f64> = layers.iter().map(|s| s.angular_velocity()).collect();
+        let r_mean = 0.5 * (ri + ro);
+        let profile_rate = -r_mean * crate::measure::linear_fit(&zc, &om).0;
+        let eq_3_10 = omega * r_mean / hd;
+        assert!((profile_rate / eq_3_10 - 1.0).abs() < 1e-12, "{profile_rate} vs {eq_3_10}");
+        // No fluctuation about the rigid rotation of each layer.
+        for s in &layers {
+            // Round-off of Σ m u² − 2Ω Σ m u r + Ω² Σ m r² with u² ≈ (ω R_o)² ≈ 1.4 m²/s².
+            assert!(s.granular_temperature() < 1e-14, "{}", s.granular_temperature());
+            assert_eq!(s.samples, 1);
+        }
+        // Every bin of the grid holds its 12 spheres, and the volume is the spheres'.
+        assert!(cells.iter().all(|c| c.spheres == 12));
+        let v: f64 = cells.iter().map(|c| c.volume).sum();
+        let expected = (grid.cells() * 12) as f64 * 4.0 / 3.0 * std::f64::consts::PI * 1e-12;
+        assert!((v / expected - 1.0).abs() < 1e-12);
+    }
+}

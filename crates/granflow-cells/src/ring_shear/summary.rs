@@ -168,7 +168,8 @@ pub struct RadialProfile {
     pub mean_azimuthal_velocity: f64,
     /// Least-squares angular velocity, rad/s.
     pub angular_velocity: f64,
-    /// Granular temperature, m²/s².
+    /// Granular temperature, m²/s² (each r × z cell's fluctuations about its own Ω, summed
+    /// over the central layers).
     pub granular_temperature: f64,
     /// Coordination number.
     pub coordination_number: f64,
@@ -258,10 +259,14 @@ impl RingShearCell {
             .map(|b| {
                 let mut s = RingBin::default();
                 let mut om = Vec::with_capacity(zc.len());
+                // Fluctuations about each cell's own Ω: the mean shear across the layers is
+                // not temperature.
+                let mut fluct = 0.0;
                 for l in central.clone() {
                     let c = &cells[l * nb + b];
                     s.add(c);
                     om.push(c.angular_velocity());
+                    fluct += c.azimuthal_fluctuation(c.angular_velocity()) + c.mvr2 + c.mvz2;
                 }
                 s.samples = cells.get(central.start * nb + b).map_or(0, |c| c.samples);
                 let (lo, hi) = grid.bin_edges(b);
@@ -275,7 +280,7 @@ impl RingShearCell {
                     solid_fraction: s.volume / (s.samples.max(1) as f64 * vol),
                     mean_azimuthal_velocity: s.mu / s.mass,
                     angular_velocity: s.angular_velocity(),
-                    granular_temperature: s.granular_temperature(),
+                    granular_temperature: fluct / (3.0 * s.mass),
                     coordination_number: s.coordination_number(),
                     sliding_fraction: s.sliding_fraction(),
                     shear_rate: -g.sign * rbar * slope,

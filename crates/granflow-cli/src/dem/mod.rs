@@ -3,6 +3,7 @@
 mod bench;
 pub mod chute;
 pub mod plane_shear;
+pub mod ring_shear;
 mod run;
 
 /// DEM subcommands.
@@ -16,6 +17,8 @@ pub enum DemCommand {
     PlaneShear(plane_shear::Args),
     /// The thesis's inclined chute (Sec. 3.4) to a steady flow.
     Chute(chute::Args),
+    /// The thesis's ring shear cell (Sec. 3.3) or cylindrical shear cell (Sec. 5.3.1) to steady state.
+    RingShear(ring_shear::Args),
 }
 
 /// Dispatches a DEM subcommand.
@@ -25,6 +28,7 @@ pub fn run(cmd: DemCommand) -> anyhow::Result<()> {
         DemCommand::Bench(a) => bench::run(a),
         DemCommand::PlaneShear(a) => plane_shear::run(a),
         DemCommand::Chute(a) => chute::run(a),
+        DemCommand::RingShear(a) => ring_shear::run(a),
     }
 }
 
