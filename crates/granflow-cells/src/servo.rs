@@ -10,7 +10,8 @@
 //! spring), usual values 0.1 … 1 (App. A.1 uses 1.0; the PFC3D manual suggests 0.5).
 //!
 //! The servo drives any rigid boundary group along a coordinate axis ([`Axis`]; z by default,
-//! as the plane-shear top layer and a ring-shear top plate need).
+//! as the plane-shear top layer needs). The ring shear cell's top plate has its own law, Eq. 3.7
+//! ([`PlateServo`]: a velocity proportional to the relative stress error, clamped).
 //!
 //! # Arrangement (thesis Sec. 3.2.1, App. A.1)
 //! The top layer of boundary spheres moves rigidly in z as one free body (App. A.1 frees the
@@ -119,7 +120,7 @@ pub enum Axis {
     X,
     /// y.
     Y,
-    /// z (the plane-shear and ring-shear top plates).
+    /// z (the plane-shear top layer).
     #[default]
     Z,
 }

@@ -15,8 +15,9 @@ use granflow_dem::material::Material;
 /// allocation of the generation and the measurements bounded).
 pub const MAX_PARTICLES: usize = 1_000_000;
 /// Largest outer radius, in units of d (the thesis's largest cell, Table 3.3 case 3, has
-/// R_o = 43.5 d).
-pub const MAX_OUTER_RADIUS_OVER_D: f64 = 1000.0;
+/// R_o = 43.5 d): the plates hold about π (R_o/d)² spheres each, 1.3·10⁵ at 200 d, allocated
+/// before anything runs.
+pub const MAX_OUTER_RADIUS_OVER_D: f64 = 200.0;
 /// Largest initial height, in units of d.
 pub const MAX_HEIGHT_OVER_D: f64 = 1000.0;
 /// Most steps of one run (all phases).
@@ -97,7 +98,7 @@ pub struct CellSection {
     /// (no inner wall). App. A.4: `rad_avg − t_/2`.
     pub inner_radius: f64,
     /// Outer cylinder radius R_o, m, with R_o − R_i ≥ d (at least one ring of plate spheres)
-    /// and R_o ≤ 1000 d. App. A.4: `rad_avg + t_/2`.
+    /// and R_o ≤ 200 d. App. A.4: `rad_avg + t_/2`.
     pub outer_radius: f64,
     /// Initial height H from the bottom of the bottom plate to the top of the top plate, m, in
     /// [2d + 2 d_max, 1000 d] (App. A.4 `H_` = 12 d); the spheres are generated between z = d
@@ -365,7 +366,7 @@ impl RingShearConfig {
         check_range("cell.diameter", c.diameter, 0.0, 10.0, true, false).map_err(|e| note(e, "m"))?;
         let d = c.diameter;
         check_range("cell.outer_radius", c.outer_radius, d, MAX_OUTER_RADIUS_OVER_D * d, false, false)
-            .map_err(|e| note(e, "m (at least d, at most 1000 d)"))?;
+            .map_err(|e| note(e, "m (at least d, at most 200 d)"))?;
         check_range("cell.inner_radius", c.inner_radius, 0.0, c.outer_radius - d, false, false)
             .map_err(|e| note(e, "m (0 for the cylindrical cell; at most cell.outer_radius − d)"))?;
         let dmax = DMAX_OVER_D * d;
