@@ -232,3 +232,44 @@ fn results_do_not_depend_on_the_thread_count() {
     assert!(one == run(2), "2 threads differ from 1");
     assert!(one == run(3), "3 threads differ from 1");
 }
+
+/// App. A.4's angular particles: a fraction of the flowing spheres replaced by clumps of the
+/// thesis's template with the same volume; the cell runs through every phase, the clumps reach
+/// their full size (the replaced spheres' volume, so the solid volume is unchanged), the void
+/// ratio follows from the same V_s, and a checkpoint resumes bit-identically.
+#[test]
+fn angular_clumps_replace_spheres_and_run_through_every_phase() {
+    use granflow_dem::clump::ClumpReplacement;
+    let mut config = tiny();
+    config.clumps = Some(ClumpReplacement { seed: 2, ..ClumpReplacement::thesis_angular(0.6) });
+    let mut a = RingShearCell::new(config.clone()).unwrap();
+    assert_eq!(a.sim.bodies().len(), 150);
+    a.advance(700).unwrap();
+    let bytes = a.to_checkpoint(&[]).unwrap();
+    let (mut b, _) = RingShearCell::from_checkpoint(&bytes).unwrap();
+    for c in [&mut a, &mut b] {
+        while !c.is_finished() {
+            c.advance(500).unwrap();
+        }
+    }
+    assert_eq!(a.to_checkpoint(&[]).unwrap(), b.to_checkpoint(&[]).unwrap());
+    let s = a.summary().unwrap();
+    let json = serde_json::to_value(&s).unwrap();
+    assert_eq!(json["particles"], 250);
+    assert_eq!(json["clumps"], 150);
+    // Every clump has the volume of the sphere it replaced: V_s is the spheres-only cell's.
+    let v: f64 = a.sim.bodies().volume.iter().sum();
+    let generated = generate_flowing_spheres(&config).unwrap();
+    let plan = config.clumps.as_ref().unwrap().plan(generated.len());
+    let replaced: f64 = generated
+        .iter()
+        .zip(&plan)
+        .filter(|(_, q)| q.is_some())
+        .map(|(p, _)| 4.0 / 3.0 * std::f64::consts::PI * p.radius.powi(3))
+        .sum();
+    assert!((v / replaced - 1.0).abs() < 1e-12, "clump volume {v} against the replaced spheres' {replaced}");
+    let all: f64 = generated.iter().map(|p| 4.0 / 3.0 * std::f64::consts::PI * p.radius.powi(3)).sum();
+    let plate = s.plate_spheres as f64 * std::f64::consts::PI / 6.0 * 0.005f64.powi(3);
+    assert!((s.solids_volume / (all + plate) - 1.0).abs() < 1e-12);
+    assert!(s.void_ratio.value.is_finite() && s.mu.value > 0.0, "{json}");
+}

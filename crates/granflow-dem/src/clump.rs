@@ -340,35 +340,24 @@ impl ClumpShape {
     }
 }
 
-/// The template of a `[clumps]` section: a built-in name or a table of member spheres.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum TemplateSource {
-    /// A built-in template: `"thesis-angular"` ([`ClumpTemplate::thesis_angular`]).
-    Named(String),
-    /// A user template: `{ name = "…", spheres = [{ center = [x, y, z], radius = r }, …] }`
-    /// (any length unit: clumps are scaled to the volume of the sphere they replace).
-    Custom(ClumpTemplate),
-}
-
-impl Default for TemplateSource {
-    fn default() -> Self {
-        TemplateSource::Named("thesis-angular".into())
-    }
-}
-
 /// The built-in template names.
 pub const BUILTIN_TEMPLATES: &[&str] = &["thesis-angular"];
 
 /// `[clumps]` of a config: a fraction of the generated spheres replaced by clumps of one
 /// template, each of the volume of the sphere it replaces, centred on it, with a uniformly
 /// random orientation (thesis Sec. 3.3.2; App. A.4 `clump replace 1 angular_particle frac_cl`).
+/// The template is a built-in (`template = "thesis-angular"`, the default) or the user's own
+/// member spheres (`spheres = [{ center = [x, y, z], radius = r }, …]`, any length unit, then
+/// `template` only names it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ClumpReplacement {
-    /// The template (default `"thesis-angular"`).
+    /// A built-in template's name ([`BUILTIN_TEMPLATES`]), or the name of `spheres`.
+    #[serde(default = "default_template")]
+    pub template: String,
+    /// The member spheres of a user template (empty: the built-in `template`).
     #[serde(default)]
-    pub template: TemplateSource,
+    pub spheres: Vec<MemberSphere>,
     /// Fraction of the spheres replaced, in [0, 1] (App. A.4 `frac_cl`; 1 = every sphere).
     pub fraction: f64,
     /// Seed of the choice of spheres and of the orientations.
@@ -376,23 +365,34 @@ pub struct ClumpReplacement {
     pub seed: u64,
 }
 
+fn default_template() -> String {
+    "thesis-angular".into()
+}
+
 impl ClumpReplacement {
+    /// Every sphere replaced by the thesis's angular particle (seed 0).
+    pub fn thesis_angular(fraction: f64) -> Self {
+        Self { template: default_template(), spheres: Vec::new(), fraction, seed: 0 }
+    }
+
     /// Checks the fraction and the template; `field` names the section (e.g. `clumps`).
     pub fn validate(&self, field: &str) -> Result<(), DemError> {
         check_range(&format!("{field}.fraction"), self.fraction, 0.0, 1.0, false, false)?;
-        self.template(field)?.validate(&format!("{field}.template"))
+        self.template(field)?.validate(field)
     }
 
     /// The template itself.
     pub fn template(&self, field: &str) -> Result<ClumpTemplate, DemError> {
-        match &self.template {
-            TemplateSource::Named(n) if n == "thesis-angular" => Ok(ClumpTemplate::thesis_angular()),
-            TemplateSource::Named(n) => Err(DemError::InvalidSetup(format!(
-                "{field}.template = \"{n}\" is not a built-in template (built-in: {}; or give a table \
-                 {{ name, spheres = [{{ center, radius }}, …] }})",
+        if !self.spheres.is_empty() {
+            return Ok(ClumpTemplate { name: self.template.clone(), spheres: self.spheres.clone() });
+        }
+        match self.template.as_str() {
+            "thesis-angular" => Ok(ClumpTemplate::thesis_angular()),
+            n => Err(DemError::InvalidSetup(format!(
+                "{field}.template = \"{n}\" is not a built-in template (built-in: {}; or give the member \
+                 spheres as {field}.spheres = [{{ center = [x, y, z], radius = r }}, …])",
                 BUILTIN_TEMPLATES.join(", ")
             ))),
-            TemplateSource::Custom(t) => Ok(t.clone()),
         }
     }
 
@@ -549,7 +549,7 @@ mod tests {
 
     #[test]
     fn replacement_counts_round_half_up_and_choose_reproducibly() {
-        let mut r = ClumpReplacement { template: TemplateSource::default(), fraction: 0.25, seed: 3 };
+        let mut r = ClumpReplacement { seed: 3, ..ClumpReplacement::thesis_angular(0.25) };
         assert_eq!(r.count(10), 3); // 2.5 → 3, as App. A.4
         assert_eq!(r.count(9), 2); // 2.25 → 2
         r.fraction = 1.0;
@@ -563,15 +563,18 @@ mod tests {
         r.fraction = 1.5;
         assert!(r.validate("clumps").unwrap_err().to_string().contains("clumps.fraction"));
         r.fraction = 0.5;
-        r.template = TemplateSource::Named("cube".into());
+        r.template = "cube".into();
         let e = r.validate("clumps").unwrap_err().to_string();
         assert!(e.contains("clumps.template") && e.contains("thesis-angular"), "{e}");
         let t: ClumpReplacement = toml::from_str(
-            "fraction = 1.0\n[template]\nname = \"pair\"\nspheres = [{ center = [0, 0, 0], radius = 0.5 }, { center = [0.6, 0, 0], radius = 0.5 }]",
+            "fraction = 1.0\ntemplate = \"pair\"\nspheres = [{ center = [0, 0, 0], radius = 0.5 }, { center = [0.6, 0, 0], radius = 0.5 }]",
         )
         .unwrap();
-        assert!(matches!(t.template, TemplateSource::Custom(_)));
+        assert_eq!(t.template("clumps").unwrap().spheres.len(), 2);
         t.validate("clumps").unwrap();
+        // Postcard (checkpoints) reads back what it wrote.
+        let bytes = postcard::to_allocvec(&t).unwrap();
+        assert_eq!(postcard::from_bytes::<ClumpReplacement>(&bytes).unwrap(), t);
     }
 
     #[test]

@@ -55,9 +55,9 @@ fn a_clumps_section_is_checked_before_anything_is_built() {
     let e = refused(&format!("{base}\n[clumps]\nfraction = 0.5\ntemplate = \"tetrahedron\"\n"));
     assert!(e.contains("clumps.template") && e.contains("thesis-angular"), "{e}");
     let e = refused(&format!(
-        "{base}\n[clumps]\nfraction = 0.5\n[clumps.template]\nname = \"apart\"\nspheres = [{{ center = [0, 0, 0], radius = 0.5 }}, {{ center = [3, 0, 0], radius = 0.5 }}]\n"
+        "{base}\n[clumps]\nfraction = 0.5\ntemplate = \"apart\"\nspheres = [{{ center = [0, 0, 0], radius = 0.5 }}, {{ center = [3, 0, 0], radius = 0.5 }}]\n"
     ));
-    assert!(e.contains("clumps.template.spheres[1]") && e.contains("connected"), "{e}");
+    assert!(e.contains("clumps.spheres[1]") && e.contains("connected"), "{e}");
     let text = format!("{base}\n[clumps]\nfraction = 0.5\n");
     let cfg: RunConfig = toml::from_str(&text).unwrap();
     let sim = cfg.build(None).unwrap();

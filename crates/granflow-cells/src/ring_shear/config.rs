@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::plane_shear::{ContactSection, DMAX_OVER_D, note};
 use crate::steady::DriftTest;
+use granflow_dem::clump::ClumpReplacement;
 use granflow_dem::contact::HertzDamping;
 use granflow_dem::contact::hertz::check_calibrated_restitution;
 use granflow_dem::error::{DemError, check_range};
@@ -306,6 +307,10 @@ pub struct RingShearConfig {
     /// Measurements.
     #[serde(default)]
     pub measure: MeasureSection,
+    /// A fraction of the flowing spheres replaced by rigid clumps of the same volume (thesis
+    /// Sec. 3.3.2, 5.3.1; App. A.4 `clump replace 1 angular_particle frac_cl`); none by default.
+    #[serde(default)]
+    pub clumps: Option<ClumpReplacement>,
 }
 
 impl RingShearConfig {
@@ -336,6 +341,7 @@ impl RingShearConfig {
             },
             procedure: ProcedureSection::default(),
             measure: MeasureSection::default(),
+            clumps: None,
         }
     }
 
@@ -362,6 +368,9 @@ impl RingShearConfig {
 
     /// Checks every field against its range (errors name the field and the range).
     pub fn validate(&self) -> Result<(), DemError> {
+        if let Some(k) = &self.clumps {
+            k.validate("clumps")?;
+        }
         let c = &self.cell;
         check_range("cell.diameter", c.diameter, 0.0, 10.0, true, false).map_err(|e| note(e, "m"))?;
         let d = c.diameter;

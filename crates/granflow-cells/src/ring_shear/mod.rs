@@ -221,6 +221,11 @@ struct CellState {
     phase_steps: u64,
     flow_ids: Vec<u32>,
     full_radius: Vec<f64>,
+    /// The flowing clumps (engine clump indices; stable) and their present size relative to
+    /// the full one (the volume of the sphere each replaced).
+    clumps: Vec<u32>,
+    clump_size: f64,
+    clump_start: f64,
     servo: PlateServo,
     shear_start_time: f64,
     grid: Option<Grid>,
@@ -295,6 +300,10 @@ impl RingShearCell {
                 // A full radius was accepted when the sphere was added, so this cannot fail.
                 let _ = grown.set_radius(k, rf);
             }
+        }
+        for &b in &self.state.clumps {
+            // Likewise a full-size clump.
+            let _ = grown.scale_clump(b as usize, 1.0 / self.state.clump_size);
         }
         grown.critical_time_step()
     }

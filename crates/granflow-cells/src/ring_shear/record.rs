@@ -154,6 +154,8 @@ impl Grid {
             let first = (((z - rad - self.base) / self.thickness).floor().max(0.0)) as usize;
             let last = ((((z + rad - self.base) / self.thickness).floor()) as usize).min(self.layers - 1);
             let vsph = 4.0 / 3.0 * std::f64::consts::PI * rad * rad * rad;
+            // A clump member's sphere counts with its share of the clump's volume.
+            let share = sim.volume_share(k);
             for l in first..=last {
                 let lo = self.base + l as f64 * self.thickness;
                 let v = sphere_slab_volume(z, rad, lo, lo + self.thickness);
@@ -162,7 +164,7 @@ impl Grid {
                 }
                 let m = p.mass[k] * v / vsph;
                 let s = &mut grid[l * nb + b];
-                s.volume += v;
+                s.volume += v * share;
                 s.mass += m;
                 s.mr2 += m * r * r;
                 s.mu += m * ut;

@@ -201,12 +201,34 @@ impl RingShearCell {
         }
         let mut flow_ids = Vec::with_capacity(placed.len());
         let mut full_radius = Vec::with_capacity(placed.len());
-        for p in &placed {
+        // Clumps replace a fraction of the generated spheres (App. A.4 `frac_cl`), each of the
+        // sphere's volume, centred on it, randomly oriented.
+        let (shape, plan) = match &config.clumps {
+            Some(c) => (Some(c.shape("clumps")?), c.plan(placed.len())),
+            None => (None, vec![None; placed.len()]),
+        };
+        let mut clumps = Vec::new();
+        for (p, q) in placed.iter().zip(plan) {
             // Added at full size to take the time step of the grown packing, then shrunk.
-            let k = sim.add_particle(ParticleSpec::new(p.position, p.radius))?;
-            flow_ids.push(sim.particles.id[k]);
-            full_radius.push(p.radius);
+            match (q, &shape) {
+                (Some(q), Some(shape)) => {
+                    sim.add_sphere_or_clump(ParticleSpec::new(p.position, p.radius), Some((shape, q)))?;
+                    clumps.push((sim.bodies().len() - 1) as u32);
+                }
+                _ => {
+                    let k = sim.add_particle(ParticleSpec::new(p.position, p.radius))?;
+                    flow_ids.push(sim.particles.id[k]);
+                    full_radius.push(p.radius);
+                }
+            }
         }
+        // A clump reaches beyond the sphere it replaces (1.5 d across for the thesis's
+        // particle), so it starts small enough to lie within the half-size sphere the
+        // generation placed without overlaps, and grows with the spheres.
+        let clump_size = match &shape {
+            Some(shape) => 0.5 / (shape.bounding_radius() * shape.scale_for_volume(2.0)),
+            None => 1.0,
+        };
         crate::driver::set_procedure_time_step(
             &mut sim,
             config.procedure.time_step,
@@ -267,6 +289,9 @@ impl RingShearCell {
             let k = sim.index_of(id).ok_or_else(|| DemError::InvalidSetup("flowing sphere lost".into()))?;
             sim.set_radius(k, 0.5 * rf)?;
         }
+        for &b in &clumps {
+            sim.scale_clump(b as usize, clump_size)?;
+        }
         let plate_spheres = ring.len();
         let solids_volume = flow_volume + plate_spheres as f64 * PI / 6.0 * d * d * d;
         let servo = PlateServo::new(config.control.sigma_z, area, fs, omega, mean_radius)?;
@@ -291,6 +316,9 @@ impl RingShearCell {
             phase_steps: 0,
             flow_ids,
             full_radius,
+            clumps,
+            clump_size,
+            clump_start: clump_size,
             servo,
             shear_start_time: f64::NAN,
             grid: None,
@@ -322,6 +350,15 @@ impl RingShearCell {
                     .ok_or_else(|| DemError::InvalidSetup("flowing sphere lost".into()))?;
                 self.sim.set_radius(k, if stage == stages { rf } else { f * rf })?;
             }
+            if !self.state.clumps.is_empty() {
+                let f0 = self.state.clump_start;
+                let target =
+                    if stage == stages { 1.0 } else { f0 + (1.0 - f0) * stage as f64 / stages as f64 };
+                for &b in &self.state.clumps {
+                    self.sim.scale_clump(b as usize, target / self.state.clump_size)?;
+                }
+                self.state.clump_size = target;
+            }
         }
         self.sim.step()?;
         self.state.phase_steps += 1;
@@ -331,6 +368,9 @@ impl RingShearCell {
                     self.sim.particles.velocity[k] = [0.0; 3];
                     self.sim.particles.spin[k] = [0.0; 3];
                 }
+            }
+            for &b in &self.state.clumps {
+                self.sim.set_clump_velocity(b as usize, [0.0; 3], [0.0; 3])?;
             }
             if self.state.phase_steps == gs * stages {
                 self.check_contained()?;

@@ -123,8 +123,10 @@ pub struct Summary / SummaryJson {
     time_step: f64,
     /// Engine steps.
     steps: u64,
-    /// Flowing spheres.
+    /// Flowing particles (single spheres and clumps).
     particles: usize,
+    /// Of them, rigid clumps (`[clumps]`).
+    clumps: usize,
     /// Layers of the vertical profile.
     layers: usize,
     /// Radial bins of the radial profile.
@@ -460,7 +462,8 @@ impl RingShearCell {
             angular_velocity: omega,
             time_step: self.sim.time_step(),
             steps: self.sim.step_count(),
-            particles: self.state.flow_ids.len(),
+            particles: self.state.flow_ids.len() + self.state.clumps.len(),
+            clumps: self.state.clumps.len(),
             layers: grid.layers,
             radial_bins: grid.radial_bins,
         };

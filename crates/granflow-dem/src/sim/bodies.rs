@@ -345,6 +345,47 @@ impl Simulation {
         Ok(())
     }
 
+    /// Sets the centre-of-mass velocity and the angular velocity (space frame) of clump `b`
+    /// between steps (e.g. to remove the velocities after a growth stage; setting its members'
+    /// velocity columns does nothing, they follow the clump).
+    pub fn set_clump_velocity(
+        &mut self,
+        b: usize,
+        velocity: Vec3,
+        angular_velocity: Vec3,
+    ) -> Result<(), DemError> {
+        if b >= self.bodies.len() {
+            return Err(DemError::InvalidSetup(format!("no clump {b}")));
+        }
+        for k in 0..3 {
+            check_range("clump.velocity", velocity[k], f64::NEG_INFINITY, f64::INFINITY, true, true)?;
+            check_range(
+                "clump.angular_velocity",
+                angular_velocity[k],
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                true,
+                true,
+            )?;
+        }
+        let bd = &mut self.bodies;
+        let (i, q) = (bd.inertia[b], bd.orientation[b]);
+        let r = quat::to_matrix(q);
+        let lb = quat::mat_t_vec(&r, angular_velocity);
+        bd.velocity[b] = velocity;
+        bd.angular_momentum[b] = quat::mat_vec(&r, [i[0] * lb[0], i[1] * lb[1], i[2] * lb[2]]);
+        bd.angular_velocity[b] = Bodies::omega_of(i, q, bd.angular_momentum[b]);
+        for j in bd.members(b) {
+            let k = self.member_index[j] as usize;
+            let arm = self.member_arms[j];
+            let u = add(velocity, cross(bd.angular_velocity[b], arm));
+            // The hot copies follow at the next step's drift.
+            self.particles.velocity[k] = u;
+            self.particles.spin[k] = bd.angular_velocity[b];
+        }
+        Ok(())
+    }
+
     /// Drops the last `n` spheres added (undoing a clump whose later member was refused).
     fn remove_last_particles(&mut self, n: usize) {
         for _ in 0..n {
