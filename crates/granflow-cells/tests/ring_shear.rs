@@ -273,3 +273,23 @@ fn angular_clumps_replace_spheres_and_run_through_every_phase() {
     assert!((s.solids_volume / (all + plate) - 1.0).abs() < 1e-12);
     assert!(s.void_ratio.value.is_finite() && s.mu.value > 0.0, "{json}");
 }
+
+/// Every shipped ring-shear config reads and validates (the angular ones with their clumps).
+#[test]
+fn the_shipped_configs_read_and_validate() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/dem/ring-shear");
+    let mut angular = 0;
+    let mut count = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let c: RingShearConfig =
+                toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            c.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            angular += c.clumps.is_some() as usize;
+            count += 1;
+        }
+    }
+    assert!(count >= 23 && angular == 5, "{count} configs, {angular} with clumps");
+}
