@@ -610,6 +610,87 @@ cell_class!(
     }
 );
 
+/// The ring shear cell of thesis Sec. 3.3 (and, with R_i = 0, the cylindrical cell of Sec.
+/// 5.3.1) on its own worker pool.
+#[pyclass(module = "granflow._granflow")]
+struct RingShear {
+    cell: granflow_cells::ring_shear::RingShearCell,
+    pool: rayon::ThreadPool,
+}
+
+cell_class!(
+    RingShear,
+    granflow_cells::ring_shear::RingShearCell,
+    granflow_cells::ring_shear::RingShearConfig,
+    "the ring shear cell",
+    {
+        /// The records (the columns of `timeseries.csv`): float arrays and `phase` (list of str).
+        fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            use granflow_cells::ring_shear::{Observables, Record};
+            let recs = self.cell.records();
+            let d = PyDict::new(py);
+            let col = |f: &dyn Fn(&Record) -> f64| -> Vec<f64> { recs.iter().map(f).collect() };
+            d.set_item("time", PyArray1::from_vec(py, col(&|r| r.time)))?;
+            d.set_item("shear_time", PyArray1::from_vec(py, col(&|r| r.shear_time)))?;
+            d.set_item("angular_velocity", PyArray1::from_vec(py, col(&|r| r.angular_velocity)))?;
+            let phases: Vec<&str> = recs.iter().map(|r| r.phase.name()).collect();
+            d.set_item("phase", phases)?;
+            let values: Vec<Vec<f64>> = recs.iter().map(|r| r.obs.values()).collect();
+            for (k, name) in Observables::NAMES.iter().enumerate() {
+                d.set_item(*name, PyArray1::from_vec(py, values.iter().map(|v| v[k]).collect()))?;
+            }
+            Ok(d)
+        }
+
+        /// The steady vertical profile (the columns of `profiles.csv`, z in m; summed over r).
+        fn vertical_profile<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            use granflow_cells::ring_shear::VerticalProfile as V;
+            let p = self.cell.vertical_profile();
+            let d = PyDict::new(py);
+            type Column = (&'static str, fn(&V) -> f64);
+            let fields: [Column; 8] = [
+                ("z", |q| q.z),
+                ("solid_fraction", |q| q.solid_fraction),
+                ("angular_velocity", |q| q.angular_velocity),
+                ("velocity_at_mean_radius", |q| q.velocity_at_mean_radius),
+                ("mean_azimuthal_velocity", |q| q.mean_azimuthal_velocity),
+                ("granular_temperature", |q| q.granular_temperature),
+                ("coordination_number", |q| q.coordination_number),
+                ("sliding_fraction", |q| q.sliding_fraction),
+            ];
+            for (name, f) in fields {
+                d.set_item(name, PyArray1::from_vec(py, p.iter().map(f).collect()))?;
+            }
+            Ok(d)
+        }
+
+        /// The steady radial profile of the central layers (the columns of
+        /// `profiles_radial.csv`, r in m), with the local shear rate.
+        fn radial_profile<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            use granflow_cells::ring_shear::RadialProfile as R;
+            let p = self.cell.radial_profile();
+            let d = PyDict::new(py);
+            type Column = (&'static str, fn(&R) -> f64);
+            let fields: [Column; 10] = [
+                ("r", |q| q.r),
+                ("r_inner", |q| q.r_inner),
+                ("r_outer", |q| q.r_outer),
+                ("solid_fraction", |q| q.solid_fraction),
+                ("mean_azimuthal_velocity", |q| q.mean_azimuthal_velocity),
+                ("angular_velocity", |q| q.angular_velocity),
+                ("granular_temperature", |q| q.granular_temperature),
+                ("coordination_number", |q| q.coordination_number),
+                ("sliding_fraction", |q| q.sliding_fraction),
+                ("shear_rate", |q| q.shear_rate),
+            ];
+            for (name, f) in fields {
+                d.set_item(name, PyArray1::from_vec(py, p.iter().map(f).collect()))?;
+            }
+            Ok(d)
+        }
+    }
+);
+
 /// A structured value as JSON, without the panic of `json!` on a value that cannot be one.
 fn json_value(value: &impl serde::Serialize) -> PyResult<serde_json::Value> {
     serde_json::to_value(value).map_err(|e| PyRuntimeError::new_err(format!("serialising a result: {e}")))
@@ -927,6 +1008,11 @@ fn campaign_points(text: &str, format: &str, source: &str, base_dir: PathBuf) ->
                     granflow_config::from_table(table.clone(), &shown).map_err(value_error)?;
                 c.validate().map_err(|e| value_error(format!("{shown}: {e}")))?;
             }
+            CellKind::RingShear => {
+                let c: granflow_cells::ring_shear::RingShearConfig =
+                    granflow_config::from_table(table.clone(), &shown).map_err(value_error)?;
+                c.validate().map_err(|e| value_error(format!("{shown}: {e}")))?;
+            }
         }
         out.push(json!({
             "name": p.name,
@@ -960,6 +1046,7 @@ fn _granflow(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()?;
     m.add_class::<PlaneShear>()?;
     m.add_class::<Chute>()?;
+    m.add_class::<RingShear>()?;
     m.add_function(wrap_pyfunction!(incline, m)?)?;
     m.add_function(wrap_pyfunction!(presets, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;

@@ -35,6 +35,9 @@ __all__ = [
     "PlaneShearCell",
     "ChuteCell",
     "ChuteResult",
+    "RingShearCell",
+    "RingShearResult",
+    "ring_shear",
     "campaign_points",
     "chute",
     "fit_framework",
@@ -563,6 +566,74 @@ def chute(
     ts_cols = dict(cell.timeseries())
     ts_cols["phase"] = np.asarray(ts_cols["phase"], dtype=object)
     return ChuteResult(summary=summary, profile=profile, timeseries=ts_cols)
+
+
+#: The native ring shear cell, for stepping by hand (the same methods as :data:`PlaneShearCell`).
+RingShearCell = _granflow.RingShear
+
+
+@dataclasses.dataclass
+class RingShearResult:
+    """The result of :func:`ring_shear`.
+
+    Attributes
+    ----------
+    summary : dict
+        The keys of ``summary.json`` of ``granflow dem ring-shear`` (``void_ratio``, ``sigma_z``,
+        ``tau_xz``, ``tau_xz_bottom``, ``mu``, ``shear_rate``, ``inverse_savage``, each with
+        ``_err``; ``particles``, ``clumps``, ``steady_state_found``, …).
+    timeseries : dict
+        The records (``time``, ``shear_time``, ``angular_velocity``, ``phase`` and the
+        observables of ``timeseries.csv``).
+    vertical_profile : dict
+        Arrays of ``profiles.csv`` (``z`` in m, ``solid_fraction``, ``angular_velocity``, …).
+    radial_profile : dict
+        Arrays of ``profiles_radial.csv`` (``r`` in m, …, the local ``shear_rate``).
+    """
+
+    summary: Dict[str, Any]
+    timeseries: Dict[str, Any]
+    vertical_profile: Dict[str, Any]
+    radial_profile: Dict[str, Any]
+
+
+def ring_shear(
+    config: ConfigLike,
+    *,
+    set: Optional[Mapping[str, Any]] = None,
+    threads: int = 1,
+    progress: bool = True,
+    checkpoint: Optional[Union[str, "os.PathLike[str]"]] = None,
+    resume: bool = False,
+    checkpoint_every: int = 100_000,
+    chunk_steps: int = 2_000,
+) -> RingShearResult:
+    """The ring shear cell of thesis Sec. 3.3 (or, with ``cell.inner_radius = 0``, the
+    cylindrical cell of Sec. 5.3.1) to a measured steady state, as ``granflow dem ring-shear``.
+
+    Parameters as for :func:`plane_shear`; the config is a ring-shear TOML
+    (``examples/dem/ring-shear/table-3.3-1.toml``; with a ``[clumps]`` table the thesis's angular
+    particles, ``table-5.1-1.toml``) or a dict of its tables.
+    """
+    if chunk_steps < 1 or checkpoint_every < 0:
+        raise ValueError("chunk_steps must be ≥ 1 and checkpoint_every ≥ 0")
+    text, fmt, source = _config(config)
+    if resume and checkpoint is not None and os.path.exists(checkpoint):
+        cell = RingShearCell.from_checkpoint(os.fspath(checkpoint), threads)
+    else:
+        cell = RingShearCell(text, fmt, source, _assignments(set), threads)
+    wall = _run_cell(cell, progress, checkpoint, checkpoint_every, chunk_steps)
+    summary: Dict[str, Any] = json.loads(cell.summary_json())
+    summary["wall_seconds"] = wall
+    summary["threads"] = threads
+    ts = dict(cell.timeseries())
+    ts["phase"] = np.asarray(ts["phase"], dtype=object)
+    return RingShearResult(
+        summary=summary,
+        timeseries=ts,
+        vertical_profile=dict(cell.vertical_profile()),
+        radial_profile=dict(cell.radial_profile()),
+    )
 
 
 # ---------------------------------------------------------------------------------------------
