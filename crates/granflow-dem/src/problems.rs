@@ -167,3 +167,215 @@ pub fn shear_cell(d: f64, bottom_velocity: f64, seed: u64) -> Result<Simulation,
 fn sim_id(first: usize, k: usize) -> u32 {
     (first + k + 1) as u32
 }
+
+/// Diameter of the sphere whose volume each clump of [`clump_packing`] has, m (thesis Sec. 3.3.2:
+/// d = 5 mm in the ring-shear cell).
+pub const CLUMP_PACKING_DIAMETER: f64 = 0.005;
+
+/// Solid fraction of the clumps in the region they are grown in. In a first version (1000
+/// clumps inserted at 0.8 of their size, no lid) 0.55 left 72 % of the clumps touching at the
+/// end of the growth and 0.62 left 95 %; with the lid and this growth every clump touches and
+/// ≈ 1.9 contacts per sphere persist through 1000 steps (docs/dem.md, "Clumps against LAMMPS").
+pub const CLUMP_PACKING_FRACTION: f64 = 0.62;
+
+/// Size of the clumps at insertion relative to their final size ([`shear_cell`] uses 0.8; 0.7
+/// here keeps the random insertion far from its jamming limit, so it is fast at 13,330 clumps).
+pub const CLUMP_PACKING_SHRINK: f64 = 0.7;
+
+/// Growth stages from [`CLUMP_PACKING_SHRINK`] to full size, and steps of relaxation per stage
+/// (≈ 2 Hertz contact durations of a member at 0.1 m/s; the last stage relaxes 4 times, put at rest
+/// after each).
+pub const CLUMP_PACKING_STAGES: (usize, u64) = (15, 100);
+
+/// Largest number of clumps of [`clump_packing`].
+pub const MAX_PACKING_CLUMPS: usize = 1_000_000;
+
+/// A clump at rest: centroid, template orientation (as [`crate::ClumpSpec`] takes it), length factor.
+type Placement = (crate::vec3::Vec3, crate::quat::Quat, f64);
+
+/// A dense packing of `n_clumps` angular clumps (thesis App. A.4's template,
+/// [`crate::clump::ClumpTemplate::thesis_angular`]), each of the volume of a sphere of diameter
+/// [`CLUMP_PACKING_DIAMETER`], at uniformly random orientations (Shoemake 1992) in a box
+/// periodic in x and y (side L) between a floor wall at z = 0 and a lid at z = L (the box's
+/// top), with gravity 9.81 m/s² along −z;
+/// Table 3.1 material, Hertz-Mindlin PFC form, Δt = 0.25 × the Rayleigh step of the members,
+/// skin 0.1 × the member diameter (`SimConfig::new` with the member's size).
+///
+/// How the packing is made dense (a settle under gravity from a loose insertion would take
+/// ~0.1 s of falling, ~70,000 steps at this Δt, far more than the benchmark itself):
+/// 1. random sequential addition of the clumps at [`CLUMP_PACKING_SHRINK`] of their size,
+///    each trial rejected if a member overlaps a member of a placed clump (through the periodic
+///    sides) or leaves the region [0, L]² × [0, H], with L = H chosen so that the full-size
+///    clumps fill [`CLUMP_PACKING_FRACTION`] of it (solid fraction 0.62 × 0.7³ = 0.21 at
+///    insertion);
+/// 2. growth to full size in [`CLUMP_PACKING_STAGES`] equal factors, each followed by a short
+///    relaxation, after which every clump is put back at rest (the simulation is rebuilt from
+///    the clumps' positions and orientations, which also drops the tangential histories), as
+///    [`shear_cell`] grows its spheres (PFC3D's `ini rad mult`); at full size four such
+///    relaxations. The lid keeps the jammed packing from springing apart once at rest.
+///
+/// The result is at rest, without contact history, with most clumps touching their neighbours
+/// (the growth jams them): the state `granflow dem bench clumps` times and writes for LAMMPS.
+pub fn clump_packing(n_clumps: usize, seed: u64) -> Result<Simulation, DemError> {
+    use crate::clump::{ClumpShape, ClumpTemplate};
+    if n_clumps == 0 || n_clumps > MAX_PACKING_CLUMPS {
+        return Err(DemError::OutOfRange {
+            field: "clumps".into(),
+            value: n_clumps as f64,
+            expected: format!("1 to {MAX_PACKING_CLUMPS} clumps"),
+        });
+    }
+    let shape = ClumpShape::new(ClumpTemplate::thesis_angular())?;
+    let d = CLUMP_PACKING_DIAMETER;
+    let full = shape.scale_for_volume(d);
+    let solid = n_clumps as f64 * std::f64::consts::PI / 6.0 * d.powi(3);
+    let side = (solid / CLUMP_PACKING_FRACTION).cbrt().max(4.0 * shape.bounding_radius() * full);
+    let placed = place_clumps(&shape, n_clumps, full * CLUMP_PACKING_SHRINK, side, seed)?;
+    let (stages, relax) = CLUMP_PACKING_STAGES;
+    let factor = (1.0 / CLUMP_PACKING_SHRINK).powf(1.0 / stages as f64);
+    let mut state = placed;
+    for stage in 1..=stages {
+        for p in &mut state {
+            p.2 = if stage == stages { full } else { p.2 * factor };
+        }
+        // At full size, four relaxations each ended by putting the clumps at rest (a quench:
+        // the elastic energy of the last growth leaves as kinetic energy each time instead of
+        // pushing the packing apart).
+        for _ in 0..if stage == stages { 4 } else { 1 } {
+            let mut sim = packing_sim(&shape, &state, side)?;
+            sim.run(relax)?;
+            state = read_back(&sim, &shape);
+        }
+    }
+    packing_sim(&shape, &state, side)
+}
+
+/// The simulation of [`clump_packing`] with the clumps of `state` at rest.
+fn packing_sim(
+    shape: &crate::clump::ClumpShape,
+    state: &[Placement],
+    side: f64,
+) -> Result<Simulation, DemError> {
+    let member_d = 2.0 * shape.template.spheres[0].radius * shape.scale_for_volume(CLUMP_PACKING_DIAMETER);
+    // The box's top is a lid (as the ring-shear cell's top ring confines its sample): without
+    // it the jammed packing springs apart once at rest, and the contacts are gone within the
+    // timed steps.
+    let domain = Domain { lo: [0.0; 3], hi: [side, side, side], periodic: [true, true, false] };
+    let mut cfg = SimConfig::new(domain, Material::thesis_table_3_1(), member_d);
+    cfg.contact = ContactModel::HertzMindlin { damping: HertzDamping::Pfc, mixing: Mixing::Pfc };
+    cfg.gravity = [0.0, 0.0, -9.81];
+    let mut sim = Simulation::new(cfg)?;
+    let mu = Material::thesis_table_3_1().friction;
+    sim.add_wall(crate::wall::PlaneWall::new([0.0; 3], [0.0, 0.0, 1.0], mu))?;
+    sim.add_wall(crate::wall::PlaneWall::new([0.0, 0.0, side], [0.0, 0.0, -1.0], mu))?;
+    for &(x, q, s) in state {
+        sim.add_clump(&crate::ClumpSpec::new(shape, s, x, q))?;
+    }
+    // 0.25 × the Rayleigh step of the (current) members, as `chute(.., true)` and `shear_cell`.
+    sim.set_time_step_from_safety_factor(0.25)?;
+    Ok(sim)
+}
+
+/// The clumps of `sim` as placements (template orientation: the body frame's orientation
+/// times the inverse of the template's principal frame).
+fn read_back(sim: &Simulation, shape: &crate::clump::ClumpShape) -> Vec<Placement> {
+    use crate::quat;
+    let b = sim.bodies();
+    let s0 = shape.template.spheres[0].radius;
+    (0..b.len())
+        .map(|k| {
+            let first = sim.index_of(b.member_ids[b.members(k).start]).expect("member exists");
+            let scale = sim.particles.radius[first] / s0;
+            (
+                b.position[k],
+                quat::normalize(quat::mul(b.orientation[k], quat::conj(shape.principal_to_template))),
+                scale,
+            )
+        })
+        .collect()
+}
+
+/// Random sequential addition of `n` clumps of length factor `scale` in [0, side]² × [0, side]
+/// (periodic in x and y): uniform centroids and orientations, a trial rejected if one of its
+/// members overlaps a placed member or leaves the region in z. Members are hashed in cells of
+/// at least one member diameter, so each trial is O(1).
+fn place_clumps(
+    shape: &crate::clump::ClumpShape,
+    n: usize,
+    scale: f64,
+    side: f64,
+    seed: u64,
+) -> Result<Vec<Placement>, DemError> {
+    use crate::quat;
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let radii: Vec<f64> = shape.template.spheres.iter().map(|m| m.radius * scale).collect();
+    let rmax = radii.iter().cloned().fold(0.0, f64::max);
+    let cells = ((side / (2.0 * rmax)).floor() as usize).max(1);
+    let h = side / cells as f64;
+    let nz = cells;
+    let mut grid: Vec<Vec<(crate::vec3::Vec3, f64)>> = vec![Vec::new(); cells * cells * nz];
+    let cell_of = |p: crate::vec3::Vec3| -> [usize; 3] {
+        let c = |x: f64, m: usize| ((x / h).floor().max(0.0) as usize).min(m - 1);
+        [c(p[0].rem_euclid(side), cells), c(p[1].rem_euclid(side), cells), c(p[2], nz)]
+    };
+    let max_attempts = 1_000_000;
+    let mut out = Vec::with_capacity(n);
+    let mut attempts = 0usize;
+    let mut members = Vec::with_capacity(radii.len());
+    while out.len() < n {
+        let x = [rng.random::<f64>() * side, rng.random::<f64>() * side, rng.random::<f64>() * side];
+        let q = quat::uniform_random([rng.random(), rng.random(), rng.random()]);
+        members.clear();
+        let mut ok = true;
+        for (k, &r) in radii.iter().enumerate() {
+            let p = shape.member_position(k, x, q, scale);
+            if p[2] < r || p[2] > side - r {
+                ok = false;
+                break;
+            }
+            members.push((p, r));
+        }
+        if ok {
+            'check: for &(p, r) in &members {
+                let c = cell_of(p);
+                for dx in [cells - 1, 0, 1] {
+                    for dy in [cells - 1, 0, 1] {
+                        for dz in [-1i64, 0, 1] {
+                            let cz = c[2] as i64 + dz;
+                            if cz < 0 || cz >= nz as i64 {
+                                continue;
+                            }
+                            let cell =
+                                ((c[0] + dx) % cells) + cells * (((c[1] + dy) % cells) + cells * cz as usize);
+                            for &(o, ro) in &grid[cell] {
+                                let mut dd = crate::vec3::sub(p, o);
+                                for c in dd.iter_mut().take(2) {
+                                    *c -= side * (*c / side).round();
+                                }
+                                if crate::vec3::norm2(dd) < (r + ro).powi(2) {
+                                    ok = false;
+                                    break 'check;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if !ok {
+            attempts += 1;
+            if attempts >= max_attempts {
+                return Err(DemError::InsertionFailed { placed: out.len(), requested: n, attempts });
+            }
+            continue;
+        }
+        attempts = 0;
+        for &(p, r) in &members {
+            let c = cell_of(p);
+            grid[c[0] + cells * (c[1] + cells * c[2])].push((p, r));
+        }
+        out.push((x, q, scale));
+    }
+    Ok(out)
+}

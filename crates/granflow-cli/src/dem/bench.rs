@@ -18,6 +18,9 @@ pub enum Problem {
     ChuteHertz,
     /// 912 spheres in a plane-shear-like dense periodic box (thesis App. A.1 geometry).
     ShearCell,
+    /// A dense packing of the thesis's angular clumps (App. A.4 template, 3 spheres each, the
+    /// volume of a 5 mm sphere) on a floor, periodic in x and y, with gravity; `--clumps N`.
+    Clumps,
 }
 
 /// Flags of `granflow dem bench`.
@@ -36,7 +39,21 @@ pub struct Args {
     /// Worker threads (0 = all cores).
     #[arg(long, default_value_t = 1)]
     threads: usize,
+    /// Number of clumps of the `clumps` problem (default: the ring-shear size of thesis
+    /// Sec. 3.3.2, 13,330 clumps ≈ 40,000 spheres).
+    #[arg(long)]
+    clumps: Option<usize>,
+    /// Seed of the `clumps` packing.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Write the state the clock starts from as a LAMMPS data file (`atom_style hybrid sphere
+    /// molecular`, SI units) for `bench/lammps/in.clumps` (`clumps` problem only).
+    #[arg(long)]
+    write_data: Option<PathBuf>,
 }
+
+/// The ring-shear size (thesis Sec. 3.3.2): 13,330 clumps of 3 spheres ≈ 40,000 spheres.
+pub const RING_SHEAR_CLUMPS: usize = 13_330;
 
 /// Runs `granflow dem bench`.
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -47,7 +64,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Problem::ChuteHooke => "chute-hooke",
         Problem::ChuteHertz => "chute-hertz",
         Problem::ShearCell => "shear-cell",
+        Problem::Clumps => "clumps",
     };
+    let is_clumps = matches!(args.problem, Problem::Clumps);
+    if !is_clumps && (args.clumps.is_some() || args.write_data.is_some()) {
+        bail!("--clumps and --write-data belong to the clumps problem, not {name}");
+    }
+    let n_clumps = args.clumps.unwrap_or(RING_SHEAR_CLUMPS);
+    if is_clumps && !(1..=problems::MAX_PACKING_CLUMPS).contains(&n_clumps) {
+        bail!("--clumps {n_clumps} is out of range: 1 to {} clumps", problems::MAX_PACKING_CLUMPS);
+    }
     let data = match args.problem {
         Problem::ChuteHooke | Problem::ChuteHertz => {
             let path = args
@@ -56,21 +82,32 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("{name} needs --data FILE (a LAMMPS data file)"))?;
             Some(super::read_data_file(path)?)
         }
-        Problem::ShearCell => None,
+        Problem::ShearCell | Problem::Clumps => None,
     };
     let threads = args.threads;
     let result = super::with_threads(threads, move || -> anyhow::Result<serde_json::Value> {
         let mut sim = match (args.problem, &data) {
             (Problem::ChuteHooke, Some(d)) => problems::chute(d, false)?,
             (Problem::ChuteHertz, Some(d)) => problems::chute(d, true)?,
+            (Problem::Clumps, _) => problems::clump_packing(n_clumps, args.seed)?,
             _ => problems::shear_cell(0.04, 1.0, 1)?,
         };
         sim.setup()?;
+        if let Some(path) = &args.write_data {
+            let f =
+                std::fs::File::create(path).with_context(|| format!("--write-data {}", path.display()))?;
+            let mut out = std::io::BufWriter::new(f);
+            granflow_dem::io::lammps_data::write_hybrid(&sim, &mut out)
+                .and_then(|()| std::io::Write::flush(&mut out).map_err(Into::into))
+                .with_context(|| format!("--write-data {}", path.display()))?;
+        }
+        let touching = clumps_in_contact(&sim);
         let rebuilds0 = sim.rebuild_count();
         let t0 = Instant::now();
         sim.run(args.steps)?;
         let wall = t0.elapsed().as_secs_f64();
         let n = sim.particles.len();
+        let nb = sim.bodies().len();
         Ok(serde_json::json!({
             "problem": name,
             "particles": n,
@@ -82,11 +119,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "contacts": sim.thermo().contacts,
             "wall_seconds": wall,
             "particle_steps_per_second": n as f64 * args.steps as f64 / wall,
+            "clumps": nb,
+            "spheres": n,
+            "clump_steps_per_second": nb as f64 * args.steps as f64 / wall,
+            "clumps_in_contact_at_start": touching,
+            "skin": sim.config().skin,
             "state_fingerprint": format!("{:016x}", state_fingerprint(&sim.particles)),
         }))
     })??;
     println!("{}", serde_json::to_string(&result)?);
     Ok(())
+}
+
+/// Fraction of the clumps with at least one member touching another clump or a wall (before
+/// the timed steps); 0 without clumps.
+fn clumps_in_contact(sim: &granflow_dem::Simulation) -> f64 {
+    let nb = sim.bodies().len();
+    if nb == 0 {
+        return 0.0;
+    }
+    let mut touching = vec![false; nb];
+    for c in sim.contacts() {
+        for k in [c.index_a, c.index_b] {
+            if let Some(b) = sim.clump_of(k) {
+                touching[b] = true;
+            }
+        }
+    }
+    for c in sim.wall_contacts() {
+        if let Some(b) = sim.clump_of(c.index) {
+            touching[b] = true;
+        }
+    }
+    touching.iter().filter(|&&t| t).count() as f64 / nb as f64
 }
 
 /// FNV-1a (Fowler, Noll, Vo) 64-bit hash over the ids and the bits of every position,

@@ -2,6 +2,16 @@
 //! a header (`N atoms`, `N atom types`, `xlo xhi`, `ylo yhi`, `zlo zhi`), an `Atoms` section
 //! with `id type diameter density x y z [ix iy iz]` and an optional `Velocities` section with
 //! `id vx vy vz wx wy wz`. Values are returned in the file's units; scaling is the caller's.
+//!
+//! Also reads and writes (`write_hybrid`) the `atom_style hybrid sphere molecular` files that
+//! LAMMPS `fix rigid/small … molecule` needs: for a hybrid style the `Atoms` columns are
+//! `id type x y z` followed by each sub-style's own columns in the order the sub-styles are
+//! listed (LAMMPS `read_data` documentation, "Atoms section", style hybrid: "atom-ID atom-type
+//! x y z sub-style1 sub-style2 …"), here sphere's `diameter density` then molecular's
+//! `molecule-ID`, with image flags `ix iy iz` after them; the `Velocities` section is
+//! `id vx vy vz` plus sphere's `wx wy wz` (molecular adds none), as for `atom_style sphere`.
+//! The column order was checked against LAMMPS 29 Sep 2021 (Debian's `lammps` 20220106):
+//! `write_data` of an `atom_style hybrid sphere molecular` system writes the same columns.
 
 use std::io::BufRead;
 
@@ -25,6 +35,8 @@ pub struct DataAtom {
     pub velocity: Vec3,
     /// Angular velocity.
     pub spin: Vec3,
+    /// Molecule id (`atom_style hybrid sphere molecular`; 0 for `atom_style sphere`).
+    pub molecule: u32,
 }
 
 /// Contents of a data file.
@@ -133,11 +145,19 @@ pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
         if !is_atoms && !is_vel {
             return Err(perr(k + 1, format!("unsupported section {title:?} (only Atoms and Velocities)")));
         }
-        if is_atoms
-            && let Some(style) = lines[k].split('#').nth(1)
-            && style.trim() != "sphere"
-        {
-            return Err(perr(k + 1, format!("atom style {:?}, expected sphere", style.trim())));
+        let mut hybrid = false;
+        if is_atoms && let Some(style) = lines[k].split('#').nth(1) {
+            match style.trim() {
+                "sphere" => {}
+                // Only the hybrid granflow writes: sphere then molecular.
+                "hybrid" => hybrid = true,
+                other => {
+                    return Err(perr(
+                        k + 1,
+                        format!("atom style {other:?}, expected sphere or hybrid (sphere molecular)"),
+                    ));
+                }
+            }
         }
         k += 1;
         let mut read = 0;
@@ -149,7 +169,29 @@ pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
             }
             let mut w = t.split_whitespace();
             let ln = k + 1;
-            if is_atoms {
+            if is_atoms && hybrid {
+                let id: u32 = num(w.next(), ln, "atom id")?;
+                let atom_type: u32 = num(w.next(), ln, "atom type")?;
+                let x: f64 = num(w.next(), ln, "x")?;
+                let y: f64 = num(w.next(), ln, "y")?;
+                let z: f64 = num(w.next(), ln, "z")?;
+                let diameter: f64 = num(w.next(), ln, "diameter")?;
+                let density: f64 = num(w.next(), ln, "density")?;
+                let molecule: u32 = num(w.next(), ln, "molecule id")?;
+                if index.insert(id, atoms.len()).is_some() {
+                    return Err(perr(ln, format!("atom id {id} appears twice")));
+                }
+                atoms.push(DataAtom {
+                    id,
+                    atom_type,
+                    diameter,
+                    density,
+                    position: [x, y, z],
+                    velocity: [0.0; 3],
+                    spin: [0.0; 3],
+                    molecule,
+                });
+            } else if is_atoms {
                 let id: u32 = num(w.next(), ln, "atom id")?;
                 let atom_type: u32 = num(w.next(), ln, "atom type")?;
                 let diameter: f64 = num(w.next(), ln, "diameter")?;
@@ -168,6 +210,7 @@ pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
                     position: [x, y, z],
                     velocity: [0.0; 3],
                     spin: [0.0; 3],
+                    molecule: 0,
                 });
             } else {
                 let id: u32 = num(w.next(), ln, "atom id")?;
@@ -192,6 +235,93 @@ pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
     Ok(DataFile { lo, hi, atom_types: types, atoms })
 }
 
+/// Writes the state of `sim` as a LAMMPS data file for `atom_style hybrid sphere molecular`
+/// (see the module documentation for the columns), SI units (LAMMPS `units si`): every sphere
+/// is an atom of type 1 with its id, diameter 2R and density; a clump member's molecule id is
+/// its clump's id (the `body` column, its first member's id) and its density the clump's M/V, a single sphere's
+/// molecule id is 0 and its density m/(4/3 π R³). The box is the domain; along periodic axes
+/// the positions are wrapped into it and the image flags say where each member lies unwrapped
+/// (x_i = X + R(q) b_i from its clump's centre of mass), so that LAMMPS rebuilds every clump
+/// whole across the periodic sides. Numbers are written in Rust's shortest round-trip form, so
+/// reading the file back gives the same bits.
+///
+/// Note for `fix rigid/small molecule`: LAMMPS treats all atoms of molecule id 0 as one body,
+/// so a state with single spheres needs a group that leaves them out.
+pub fn write_hybrid(sim: &crate::Simulation, mut w: impl std::io::Write) -> Result<(), DemError> {
+    use crate::vec3::add;
+    let p = &sim.particles;
+    let dom = sim.config().domain;
+    let len = dom.lengths();
+    let bodies = sim.bodies();
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by_key(|&k| p.id[k]);
+    // Unwrapped member positions from the clump's centre of mass and arm.
+    let mut unwrapped: Vec<Vec3> = p.position.clone();
+    let mut density: Vec<f64> =
+        (0..p.len()).map(|k| p.mass[k] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3))).collect();
+    for b in 0..bodies.len() {
+        let r = crate::quat::to_matrix(bodies.orientation[b]);
+        for j in bodies.members(b) {
+            let k = sim.index_of(bodies.member_ids[j]).ok_or_else(|| {
+                DemError::InvalidSetup(format!("clump member {} is missing", bodies.member_ids[j]))
+            })?;
+            unwrapped[k] = add(bodies.position[b], crate::quat::mat_vec(&r, bodies.member_offsets[j]));
+            density[k] = bodies.mass[b] / bodies.volume[b];
+        }
+    }
+    writeln!(w, "LAMMPS data file from granflow (atom_style hybrid sphere molecular, units si)")?;
+    writeln!(w)?;
+    writeln!(w, "{} atoms", p.len())?;
+    writeln!(w, "1 atom types")?;
+    writeln!(w)?;
+    for (a, name) in ["x", "y", "z"].iter().enumerate() {
+        writeln!(w, "{} {} {name}lo {name}hi", dom.lo[a], dom.hi[a])?;
+    }
+    writeln!(w)?;
+    writeln!(w, "Atoms # hybrid")?;
+    writeln!(w)?;
+    for &k in &order {
+        let mut x = unwrapped[k];
+        let mut image = [0i64; 3];
+        for a in 0..3 {
+            if dom.periodic[a] {
+                let n = ((x[a] - dom.lo[a]) / len[a]).floor();
+                x[a] -= n * len[a];
+                // Rounding can leave x = hi exactly: LAMMPS wants lo <= x < hi.
+                if x[a] >= dom.hi[a] {
+                    x[a] -= len[a];
+                    image[a] = n as i64 + 1;
+                } else {
+                    image[a] = n as i64;
+                }
+            }
+        }
+        let molecule = if sim.clump_of(k).is_some() { p.body[k] } else { 0 };
+        writeln!(
+            w,
+            "{} 1 {} {} {} {} {} {} {} {} {}",
+            p.id[k],
+            x[0],
+            x[1],
+            x[2],
+            2.0 * p.radius[k],
+            density[k],
+            molecule,
+            image[0],
+            image[1],
+            image[2]
+        )?;
+    }
+    writeln!(w)?;
+    writeln!(w, "Velocities")?;
+    writeln!(w)?;
+    for &k in &order {
+        let (v, o) = (p.velocity[k], p.spin[k]);
+        writeln!(w, "{} {} {} {} {} {} {}", p.id[k], v[0], v[1], v[2], o[0], o[1], o[2])?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -211,5 +341,63 @@ mod tests {
         let text = "c\n1 atoms\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\nAtoms\n\n1 1 x 1 0 0 0\n";
         let e = read(text.as_bytes()).unwrap_err().to_string();
         assert!(e.contains("line 8") && e.contains("diameter"), "{e}");
+    }
+
+    /// A clump across the periodic x side (x = 0), a spinning clump and a single sphere, written and
+    /// read back: the same ids, diameters, velocities and spins to the bit, molecule ids = the
+    /// clump ids (0 for the sphere), positions wrapped into the box, and each clump whole again
+    /// once its members are shifted back by their image flags.
+    #[test]
+    fn hybrid_round_trip() {
+        use crate::clump::{ClumpShape, ClumpTemplate};
+        use crate::{ClumpSpec, Domain, Material, ParticleSpec, SimConfig, Simulation};
+        let domain = Domain { lo: [0.0; 3], hi: [0.1, 0.1, 0.2], periodic: [true, true, false] };
+        let mut sim = Simulation::new(SimConfig::new(domain, Material::thesis_table_3_1(), 0.005)).unwrap();
+        let shape = ClumpShape::new(ClumpTemplate::thesis_angular()).unwrap();
+        let s = shape.scale_for_volume(0.005);
+        let q = crate::quat::uniform_random([0.3, 0.6, 0.9]);
+        let mut a = ClumpSpec::new(&shape, s, [0.0001, 0.05, 0.05], q);
+        a.velocity = [0.1, -0.2, 0.3];
+        a.angular_velocity = [5.0, -3.0, 1.0];
+        sim.add_clump(&a).unwrap();
+        sim.add_clump(&ClumpSpec::new(&shape, s, [0.03, 0.0004, 0.02], [1.0, 0.0, 0.0, 0.0])).unwrap();
+        sim.add_particle(ParticleSpec::new([0.07, 0.07, 0.07], 0.002)).unwrap();
+        let mut text = Vec::new();
+        write_hybrid(&sim, &mut text).unwrap();
+        let text = String::from_utf8(text).unwrap();
+        let d = read(text.as_bytes()).unwrap();
+        assert_eq!((d.lo, d.hi, d.atoms.len()), (domain.lo, domain.hi, 7));
+        let p = &sim.particles;
+        for atom in &d.atoms {
+            let k = sim.index_of(atom.id).unwrap();
+            assert_eq!(atom.diameter, 2.0 * p.radius[k]);
+            assert_eq!((atom.velocity, atom.spin), (p.velocity[k], p.spin[k]));
+            let expected = if sim.clump_of(k).is_some() { p.body[k] } else { 0 };
+            assert_eq!(atom.molecule, expected);
+            assert!((0..2).all(|c| atom.position[c] >= 0.0 && atom.position[c] < 0.1), "{atom:?}");
+            let rho = if expected == 0 {
+                p.mass[k] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3))
+            } else {
+                1095.0
+            };
+            assert!((atom.density - rho).abs() < 1e-9 * rho, "{} vs {rho}", atom.density);
+        }
+        // Unwrapped by the image flags, the members sit at the clump's centre plus their arms.
+        let b = sim.bodies();
+        let mut straddles = false;
+        for line in text.lines().skip_while(|l| !l.starts_with("Atoms")).skip(2).take(7) {
+            let w: Vec<f64> = line.split_whitespace().map(|t| t.parse().unwrap()).collect();
+            let k = sim.index_of(w[0] as u32).unwrap();
+            let Some(c) = sim.clump_of(k) else { continue };
+            straddles |= w[8] != 0.0;
+            let j = b.members(c).find(|&j| b.member_ids[j] == w[0] as u32).unwrap();
+            let arm = crate::quat::mat_vec(&crate::quat::to_matrix(b.orientation[c]), b.member_offsets[j]);
+            for a in 0..3 {
+                let unwrapped = w[2 + a] + w[8 + a] * domain.lengths()[a];
+                assert!((unwrapped - (b.position[c][a] + arm[a])).abs() < 1e-15, "{line}");
+            }
+        }
+        // The first clump straddles x = 0: some member has an image along x.
+        assert!(straddles, "{text}");
     }
 }
