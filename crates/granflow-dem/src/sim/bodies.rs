@@ -273,9 +273,11 @@ impl Simulation {
         for j in first_member..bd.member_ids.len() {
             let k = self.id_index[bd.member_ids[j] as usize];
             self.clump_of[k as usize] = b as u32;
+            self.member_slot[k as usize] = j as u32;
             self.single[k as usize] = false;
             self.eff_inv_mass[k as usize] = 1.0 / mass;
             self.member_index.push(k);
+            self.member_body.push(b as u32);
             self.member_arms.push(quat::mat_vec(&r, bd.member_offsets[j]));
         }
         self.list_valid = false;
@@ -406,6 +408,7 @@ impl Simulation {
             self.free.pop();
             self.single.pop();
             self.clump_of.pop();
+            self.member_slot.pop();
             self.eff_inv_mass.pop();
             self.group_members[g as usize].pop();
             self.id_index[id as usize] = u32::MAX;
@@ -418,13 +421,18 @@ impl Simulation {
         let n = self.particles.len();
         self.clump_of.clear();
         self.clump_of.resize(n, NO_BODY);
+        self.member_slot.clear();
+        self.member_slot.resize(n, NO_BODY);
         self.member_index.clear();
+        self.member_body.clear();
         let bd = &self.bodies;
         for b in 0..bd.len() {
             for j in bd.members(b) {
                 let k = self.id_index[bd.member_ids[j] as usize];
                 self.clump_of[k as usize] = b as u32;
+                self.member_slot[k as usize] = j as u32;
                 self.member_index.push(k);
+                self.member_body.push(b as u32);
                 self.eff_inv_mass[k as usize] = 1.0 / bd.mass[b];
             }
         }
@@ -436,13 +444,14 @@ impl Simulation {
 
     /// r_i = R(q) b_i of every member.
     pub(crate) fn refresh_member_arms(&mut self) {
+        use rayon::prelude::*;
         let bd = &self.bodies;
-        for b in 0..bd.len() {
-            let r = quat::to_matrix(bd.orientation[b]);
-            for j in bd.members(b) {
-                self.member_arms[j] = quat::mat_vec(&r, bd.member_offsets[j]);
-            }
-        }
+        let body = &self.member_body;
+        // Each member on its own: the split changes no bit.
+        self.member_arms.par_iter_mut().enumerate().with_min_len(2048).for_each(|(j, arm)| {
+            let r = quat::to_matrix(bd.orientation[body[j] as usize]);
+            *arm = quat::mat_vec(&r, bd.member_offsets[j]);
+        });
     }
 
     /// The share of its own sphere's volume that sphere `index` adds to the solid volume: 1 for
@@ -510,26 +519,40 @@ impl Simulation {
     /// Member positions (when `positions`), velocities and spins from their clumps, and their
     /// hot copies.
     pub(crate) fn place_members(&mut self, positions: bool) {
+        use rayon::prelude::*;
         let bd = &self.bodies;
+        let (slot, body, arms) = (&self.member_slot, &self.member_body, &self.member_arms);
         let p = &mut self.particles;
-        for b in 0..bd.len() {
-            let (x, v, w) = (bd.position[b], bd.velocity[b], bd.angular_velocity[b]);
-            for j in bd.members(b) {
-                let k = self.member_index[j] as usize;
-                let arm = self.member_arms[j];
-                if positions {
-                    p.position[k] = add(add(x, arm), bd.member_images[j]);
+        let radius = &p.radius;
+        // In sphere order, each sphere on its own (no scattered writes, and the split changes
+        // no bit); single spheres are skipped.
+        p.position
+            .par_iter_mut()
+            .zip(p.velocity.par_iter_mut())
+            .zip(p.spin.par_iter_mut())
+            .zip(self.geo.par_iter_mut())
+            .zip(self.kin.par_iter_mut())
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(k, ((((x, v), w), g), ki))| {
+                let j = slot[k];
+                if j == NO_BODY {
+                    return;
                 }
-                p.velocity[k] = add(v, cross(w, arm));
-                p.spin[k] = w;
-                let xk = p.position[k];
-                let u = p.velocity[k];
-                self.geo[k] = PackedGeometry([xk[0], xk[1], xk[2], p.radius[k]]);
-                let ki = &mut self.kin[k].0;
-                ki[..3].copy_from_slice(&u);
-                ki[KIN_SPIN..KIN_SPIN + 3].copy_from_slice(&w);
-            }
-        }
+                let j = j as usize;
+                let b = body[j] as usize;
+                let arm = arms[j];
+                let om = bd.angular_velocity[b];
+                if positions {
+                    *x = add(add(bd.position[b], arm), bd.member_images[j]);
+                }
+                *v = add(bd.velocity[b], cross(om, arm));
+                *w = om;
+                *g = PackedGeometry([x[0], x[1], x[2], radius[k]]);
+                let ki = &mut ki.0;
+                ki[..3].copy_from_slice(v);
+                ki[KIN_SPIN..KIN_SPIN + 3].copy_from_slice(&om);
+            });
     }
 
     /// Sums the members' forces and torques into their clumps (in member order) and, with

@@ -143,6 +143,10 @@ pub struct Simulation {
     bodies: Bodies,
     /// Current sphere index of each clump member (parallel to `bodies.member_ids`).
     member_index: Vec<u32>,
+    /// The clump of each member (parallel to `bodies.member_ids`).
+    member_body: Vec<u32>,
+    /// Per sphere, its place in `bodies.member_ids` ([`NO_BODY`] for a single sphere).
+    member_slot: Vec<u32>,
     /// r_i = R(q) b_i of each clump member (parallel to `bodies.member_ids`).
     member_arms: Vec<Vec3>,
     eff_inv_mass: Vec<f64>,
@@ -214,6 +218,8 @@ impl Simulation {
             clump_of: Vec::new(),
             bodies: Bodies::default(),
             member_index: Vec::new(),
+            member_body: Vec::new(),
+            member_slot: Vec::new(),
             member_arms: Vec::new(),
             eff_inv_mass: Vec::new(),
             dt: 0.0,
@@ -352,6 +358,7 @@ impl Simulation {
         self.free.push(free);
         self.single.push(free);
         self.clump_of.push(NO_BODY);
+        self.member_slot.push(NO_BODY);
         self.eff_inv_mass.push(if free { 1.0 / mass } else { 0.0 });
         self.group_members[s.group as usize].push(k as u32);
         self.list_valid = false;
