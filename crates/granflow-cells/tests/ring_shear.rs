@@ -11,15 +11,16 @@ use granflow_cells::ring_shear::{
 /// holds about 5 layers of d_max.
 fn tiny() -> RingShearConfig {
     let mut c = RingShearConfig::new(0.005, 0.015, 0.01, 2e4, 40.0);
-    c.cell.height = 0.048;
+    c.cell.height = 0.042;
     c.cell.particles = 250;
+    c.control.servo_coefficient = 8.0;
     c.procedure.growth_stages = 5;
     c.procedure.growth_steps = 60;
-    c.procedure.consolidation_steps = 2500;
+    c.procedure.consolidation_steps = 1200;
     c.shear.increments = 2;
     c.shear.increment_steps = 150;
-    c.shear.min_shear_time = 0.004;
-    c.shear.max_shear_time = Some(0.004);
+    c.shear.min_shear_time = 0.003;
+    c.shear.max_shear_time = Some(0.003);
     c.shear.min_average_time = 0.002;
     c.measure.record_samples = 4;
     c.measure.sample_every = 5;
@@ -63,12 +64,14 @@ fn a_tiny_cell_runs_through_every_phase_to_a_finite_summary() {
 #[test]
 fn resume_from_a_checkpoint_is_bit_identical() {
     let mut a = RingShearCell::new(tiny()).unwrap();
-    a.advance(700).unwrap();
+    // Into consolidation, then on into shearing (records and the profile grid).
+    a.advance(1400).unwrap();
     let bytes = a.to_checkpoint(b"blob").unwrap();
     let (mut b, extra) = RingShearCell::from_checkpoint(&bytes).unwrap();
     assert_eq!(extra, b"blob");
     for c in [&mut a, &mut b] {
-        c.advance(800).unwrap();
+        c.advance(900).unwrap();
+        assert_eq!(c.phase(), Phase::Shearing);
     }
     assert_eq!(a.records(), b.records());
     assert_eq!(a.sim.particles.position, b.sim.particles.position);

@@ -927,6 +927,11 @@ fn campaign_points(text: &str, format: &str, source: &str, base_dir: PathBuf) ->
                     granflow_config::from_table(table.clone(), &shown).map_err(value_error)?;
                 c.validate().map_err(|e| value_error(format!("{shown}: {e}")))?;
             }
+            CellKind::RingShear => {
+                let c: granflow_cells::ring_shear::RingShearConfig =
+                    granflow_config::from_table(table.clone(), &shown).map_err(value_error)?;
+                c.validate().map_err(|e| value_error(format!("{shown}: {e}")))?;
+            }
         }
         out.push(json!({
             "name": p.name,

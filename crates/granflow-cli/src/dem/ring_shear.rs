@@ -406,24 +406,25 @@ mod tests {
 diameter = 0.005
 inner_radius = 0.01
 outer_radius = 0.02
-height = 0.048
+height = 0.042
 particles = 250
 
 [control]
 sigma_z = 2e4
+servo_coefficient = 8.0
 
 [shear]
 angular_velocity = 40.0
 increments = 2
 increment_steps = 150
 min_shear_time = {min_shear}
-min_average_time = 0.002
+min_average_time = 0.001
 max_shear_time = {min_shear}
 
 [procedure]
 growth_stages = 5
 growth_steps = 60
-consolidation_steps = 2500
+consolidation_steps = 1200
 
 [measure]
 sample_every = 5
@@ -451,7 +452,7 @@ record_samples = 4
     #[test]
     fn writes_every_output_and_an_extended_resume_equals_one_run() {
         let a = tempfile::tempdir().expect("tempdir");
-        run_cfg(a.path(), &cfg(0.004), false).expect("run");
+        run_cfg(a.path(), &cfg(0.003), false).expect("run");
         let out = a.path().join("out");
         for f in [
             "summary.json",
@@ -476,14 +477,14 @@ record_samples = 4
         for k in ["steady_state_time", "simulated_time", "wall_seconds", "steady_state_found"] {
             assert!(!s[k].is_null(), "{k}");
         }
-        // Run to 0.002 s, then resumed to 0.004 s: the same records as one run.
+        // Run to 0.0015 s, then resumed to 0.003 s: the same records as one run.
         let b = tempfile::tempdir().expect("tempdir");
-        run_cfg(b.path(), &cfg(0.002), false).expect("short run");
-        run_cfg(b.path(), &cfg(0.004), true).expect("resume");
+        run_cfg(b.path(), &cfg(0.0015), false).expect("short run");
+        run_cfg(b.path(), &cfg(0.003), true).expect("resume");
         let x = std::fs::read(out.join("timeseries.csv")).expect("a");
         let y = std::fs::read(b.path().join("out/timeseries.csv")).expect("b");
         assert!(x == y, "timeseries.csv differs after resume");
-        let e = run_cfg(b.path(), &cfg(0.004).replace("2e4", "3e4"), true).expect_err("other physics");
+        let e = run_cfg(b.path(), &cfg(0.003).replace("2e4", "3e4"), true).expect_err("other physics");
         assert!(format!("{e:#}").contains("another experiment"), "{e:#}");
     }
 
