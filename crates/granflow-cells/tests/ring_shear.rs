@@ -235,3 +235,23 @@ fn results_do_not_depend_on_the_thread_count() {
     assert!(one == run(2), "2 threads differ from 1");
     assert!(one == run(3), "3 threads differ from 1");
 }
+
+#[test]
+fn the_cylindrical_cell_has_no_inner_wall_and_a_shear_rate_growing_with_radius() {
+    // R_i = 0 (Sec. 5.3.1), R_o = 3 d: 3 plate rings down to the axis, one wall.
+    let mut c = tiny();
+    c.cell.inner_radius = 0.0;
+    c.cell.outer_radius = 0.015;
+    c.cell.particles = 180;
+    let mut cell = RingShearCell::new(c).unwrap();
+    assert_eq!(cell.sim.walls().len(), 1);
+    assert_eq!(cell.plate_spheres(), plate_ring_positions(0.0, 0.015, 0.005).len());
+    let s = cell.run_to_end().unwrap();
+    assert_eq!(s.inner_radius, 0.0);
+    assert!((s.mean_radius - 0.0075).abs() < 1e-15);
+    // Eq. 3.10 at each radius grows with r (γ̇(r) = ω r / H_d).
+    let rp = cell.radial_profile();
+    assert_eq!(rp.len(), 3);
+    assert!(rp.windows(2).all(|w| w[1].shear_rate_eq_3_10 > w[0].shear_rate_eq_3_10), "{rp:?}");
+    assert!(s.first_non_finite().is_none());
+}
