@@ -529,3 +529,30 @@ fn the_chute_refuses_absurd_numbers_naming_the_key() {
         assert!(!Path::new(&out).join("summary.json").exists());
     }
 }
+
+#[test]
+fn the_ring_shear_cell_refuses_absurd_numbers_naming_the_key() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let ex = example("ring-shear/table-3.3-1.toml");
+    for (i, (set, key)) in [
+        ("shear.angular_velocity=1e308", "shear.angular_velocity"),
+        ("shear.angular_velocity=0", "shear.angular_velocity"),
+        ("cell.particles=4294967296", "cell.particles"),
+        ("cell.outer_radius=1e308", "cell.outer_radius"),
+        ("cell.inner_radius=-1", "cell.inner_radius"),
+        ("cell.height=1e308", "cell.height"),
+        ("control.servo_coefficient=1e9", "control.servo_coefficient"),
+        ("control.sigma_z=nan", "control.sigma_z"),
+        ("shear.max_shear_time=1e308", "shear.max_shear_time"),
+        ("measure.radial_bins=0", "measure.radial_bins"),
+        ("cell.sigma=1", "sigma"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = d.path().join(format!("o{i}")).display().to_string();
+        let err = refused(&["dem", "ring-shear", &ex, "--out", &out, "--quiet", "--set", set]);
+        assert!(err.contains(key), "{set}: {err}");
+        assert!(!Path::new(&out).join("summary.json").exists());
+    }
+}
