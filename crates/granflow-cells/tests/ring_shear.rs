@@ -11,15 +11,16 @@ use granflow_cells::ring_shear::{
 /// holds about 5 layers of d_max.
 fn tiny() -> RingShearConfig {
     let mut c = RingShearConfig::new(0.005, 0.015, 0.01, 2e4, 40.0);
-    c.cell.height = 0.048;
+    c.cell.height = 0.042;
     c.cell.particles = 250;
+    c.control.servo_coefficient = 8.0;
     c.procedure.growth_stages = 5;
     c.procedure.growth_steps = 60;
-    c.procedure.consolidation_steps = 2500;
+    c.procedure.consolidation_steps = 1200;
     c.shear.increments = 2;
     c.shear.increment_steps = 150;
-    c.shear.min_shear_time = 0.004;
-    c.shear.max_shear_time = Some(0.004);
+    c.shear.min_shear_time = 0.003;
+    c.shear.max_shear_time = Some(0.003);
     c.shear.min_average_time = 0.002;
     c.measure.record_samples = 4;
     c.measure.sample_every = 5;
@@ -63,12 +64,14 @@ fn a_tiny_cell_runs_through_every_phase_to_a_finite_summary() {
 #[test]
 fn resume_from_a_checkpoint_is_bit_identical() {
     let mut a = RingShearCell::new(tiny()).unwrap();
-    a.advance(700).unwrap();
+    // Into consolidation, then on into shearing (records and the profile grid).
+    a.advance(1400).unwrap();
     let bytes = a.to_checkpoint(b"blob").unwrap();
     let (mut b, extra) = RingShearCell::from_checkpoint(&bytes).unwrap();
     assert_eq!(extra, b"blob");
     for c in [&mut a, &mut b] {
-        c.advance(800).unwrap();
+        c.advance(900).unwrap();
+        assert_eq!(c.phase(), Phase::Shearing);
     }
     assert_eq!(a.records(), b.records());
     assert_eq!(a.sim.particles.position, b.sim.particles.position);
@@ -292,4 +295,24 @@ fn the_shipped_configs_read_and_validate() {
         }
     }
     assert!(count >= 23 && angular == 5, "{count} configs, {angular} with clumps");
+}
+
+#[test]
+fn the_cylindrical_cell_has_no_inner_wall_and_a_shear_rate_growing_with_radius() {
+    // R_i = 0 (Sec. 5.3.1), R_o = 3 d: 3 plate rings down to the axis, one wall.
+    let mut c = tiny();
+    c.cell.inner_radius = 0.0;
+    c.cell.outer_radius = 0.015;
+    c.cell.particles = 180;
+    let mut cell = RingShearCell::new(c).unwrap();
+    assert_eq!(cell.sim.walls().len(), 1);
+    assert_eq!(cell.plate_spheres(), plate_ring_positions(0.0, 0.015, 0.005).len());
+    let s = cell.run_to_end().unwrap();
+    assert_eq!(s.inner_radius, 0.0);
+    assert!((s.mean_radius - 0.0075).abs() < 1e-15);
+    // Eq. 3.10 at each radius grows with r (γ̇(r) = ω r / H_d).
+    let rp = cell.radial_profile();
+    assert_eq!(rp.len(), 3);
+    assert!(rp.windows(2).all(|w| w[1].shear_rate_eq_3_10 > w[0].shear_rate_eq_3_10), "{rp:?}");
+    assert!(s.first_non_finite().is_none());
 }
