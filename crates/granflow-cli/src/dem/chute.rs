@@ -83,18 +83,7 @@ fn run_in_pool(cfg: &ChuteConfig, args: &Args) -> anyhow::Result<()> {
         );
         (cell, 0.0)
     };
-    let bar = if args.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(cell.progress().estimated_total_steps);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix:>10} {bar:30} {pos}/{len} steps  {msg}  elapsed {elapsed}  ETA {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    };
+    let bar = super::progress_bar(args.quiet, cell.progress().estimated_total_steps, 10);
     let t0 = Instant::now();
     let mut last = cell.progress().step;
     while !cell.is_finished() {

@@ -44,6 +44,51 @@ pub fn read_data_file(path: &std::path::Path) -> anyhow::Result<granflow_dem::io
     data.with_context(|| format!("reading data file {}", path.display()))
 }
 
+/// The progress bar of a cell's command (hidden with `quiet`): phase, steps, a message,
+/// elapsed time and ETA; `prefix_width` fits the longest phase name.
+pub fn progress_bar(quiet: bool, total_steps: u64, prefix_width: usize) -> indicatif::ProgressBar {
+    if quiet {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(total_steps);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{prefix:>{prefix_width}}} {{bar:30}} {{pos}}/{{len}} steps  {{msg}}  elapsed {{elapsed}}  ETA {{eta}}"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
+/// Drives a shear cell (plane or ring shear) to its end through `granflow_cells::driver::run`
+/// with a progress bar (hidden with `quiet`), calling `checkpoint(cell, seconds of this run)`
+/// every `checkpoint_every` steps (0 = never); returns the seconds of this run.
+pub fn drive_shear_cell<X: granflow_cells::driver::Experiment>(
+    cell: &mut X,
+    quiet: bool,
+    checkpoint_every: u64,
+    mut checkpoint: impl FnMut(&X, f64) -> anyhow::Result<()>,
+) -> anyhow::Result<f64> {
+    let bar = progress_bar(quiet, cell.progress().estimated_total_steps, 13);
+    let t0 = std::time::Instant::now();
+    let options = granflow_cells::driver::DriverOptions { chunk_steps: 1000, checkpoint_every };
+    granflow_cells::driver::run(
+        cell,
+        &options,
+        |p| {
+            bar.set_length(p.estimated_total_steps);
+            bar.set_position(p.step);
+            bar.set_prefix(p.phase.name());
+            if p.shear_time >= 0.0 {
+                bar.set_message(format!("shearing {:.3} s", p.shear_time));
+            }
+        },
+        |cell: &X| -> anyhow::Result<()> { checkpoint(cell, t0.elapsed().as_secs_f64()) },
+    )?;
+    bar.finish_and_clear();
+    Ok(t0.elapsed().as_secs_f64())
+}
+
 /// Prints a warning naming the ratio when a time step `dt` (from the config key `field`,
 /// accepted with `allow_large_time_step`) is above the `critical` time step.
 pub fn warn_above_critical(dt: f64, critical: f64, field: &str) {

@@ -12,10 +12,8 @@
 //! docs/plane-shear.md.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use anyhow::{Context, bail};
-use granflow_cells::driver::{self, DriverOptions};
 use granflow_cells::plane_shear::{Observables, Phase, PlaneShearCell, PlaneShearConfig, Summary};
 use granflow_plot::{Figure, Legend, Marker, Panel, Series};
 
@@ -117,39 +115,10 @@ fn run_in_pool(cfg: &PlaneShearConfig, args: &Args, start: Option<PlaneShearCell
         );
         (cell, RunClock::default())
     };
-    let bar = if args.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(cell.progress().estimated_total_steps);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix:>13} {bar:30} {pos}/{len} steps  {msg}  elapsed {elapsed}  ETA {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    };
-    let t0 = Instant::now();
-    let options = DriverOptions { chunk_steps: 1000, checkpoint_every: args.checkpoint_every };
-    driver::run(
-        &mut cell,
-        &options,
-        |p| {
-            bar.set_length(p.estimated_total_steps);
-            bar.set_position(p.step);
-            bar.set_prefix(p.phase.name());
-            if p.shear_time >= 0.0 {
-                bar.set_message(format!("shearing {:.3} s", p.shear_time));
-            }
-        },
-        |cell: &PlaneShearCell| -> anyhow::Result<()> {
-            let e = RunClock { wall_seconds: clock.wall_seconds + t0.elapsed().as_secs_f64() };
-            save_checkpoint(out, cell, &e)?;
-            write_timeseries(out, cell)
-        },
-    )?;
-    bar.finish_and_clear();
-    let this_run = t0.elapsed().as_secs_f64();
+    let this_run = super::drive_shear_cell(&mut cell, args.quiet, args.checkpoint_every, |cell, seconds| {
+        save_checkpoint(out, cell, &RunClock { wall_seconds: clock.wall_seconds + seconds })?;
+        write_timeseries(out, cell)
+    })?;
     let total = RunClock { wall_seconds: clock.wall_seconds + this_run };
     save_checkpoint(out, &cell, &total)?;
     let summary = cell.summary()?;
