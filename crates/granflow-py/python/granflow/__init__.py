@@ -457,14 +457,9 @@ def plane_shear(
     resume : bool, optional
         Continue from ``checkpoint`` when it exists.
     """
-    if chunk_steps < 1 or checkpoint_every < 0:
-        raise ValueError("chunk_steps must be ≥ 1 and checkpoint_every ≥ 0")
-    text, fmt, source = _config(config)
-    if resume and checkpoint is not None and os.path.exists(checkpoint):
-        cell = PlaneShearCell.from_checkpoint(os.fspath(checkpoint), threads)
-    else:
-        cell = PlaneShearCell(text, fmt, source, _assignments(set), threads)
-    wall = _run_cell(cell, progress, checkpoint, checkpoint_every, chunk_steps)
+    cell, wall = _run_new_or_resumed(
+        PlaneShearCell, config, set, threads, progress, checkpoint, resume, checkpoint_every, chunk_steps
+    )
     summary = json.loads(cell.summary_json())
     summary["wall_seconds"] = wall
     summary["threads"] = threads
@@ -502,6 +497,29 @@ class ChuteResult:
     def profile_frame(self) -> Any:
         """The profile as a pandas DataFrame (needs pandas)."""
         return _frame(self.profile)
+
+
+def _run_new_or_resumed(
+    cls: Any,
+    config: Any,
+    set: Any,
+    threads: int,
+    progress: bool,
+    checkpoint: Any,
+    resume: bool,
+    checkpoint_every: int,
+    chunk_steps: int,
+) -> tuple:
+    """(cell, seconds): a native cell of class ``cls`` built from ``config`` (or restored from
+    ``checkpoint`` with ``resume``), run to its end by :func:`_run_cell`."""
+    if chunk_steps < 1 or checkpoint_every < 0:
+        raise ValueError("chunk_steps must be ≥ 1 and checkpoint_every ≥ 0")
+    text, fmt, source = _config(config)
+    if resume and checkpoint is not None and os.path.exists(checkpoint):
+        cell = cls.from_checkpoint(os.fspath(checkpoint), threads)
+    else:
+        cell = cls(text, fmt, source, _assignments(set), threads)
+    return cell, _run_cell(cell, progress, checkpoint, checkpoint_every, chunk_steps)
 
 
 def _run_cell(cell: Any, progress: bool, checkpoint: Any, checkpoint_every: int, chunk_steps: int) -> float:
@@ -551,14 +569,9 @@ def chute(
     :func:`plane_shear`; the config is a chute TOML (``examples/dem/chute/table-6.5.toml``) or a
     dict of its tables.
     """
-    if chunk_steps < 1 or checkpoint_every < 0:
-        raise ValueError("chunk_steps must be ≥ 1 and checkpoint_every ≥ 0")
-    text, fmt, source = _config(config)
-    if resume and checkpoint is not None and os.path.exists(checkpoint):
-        cell = ChuteCell.from_checkpoint(os.fspath(checkpoint), threads)
-    else:
-        cell = ChuteCell(text, fmt, source, _assignments(set), threads)
-    wall = _run_cell(cell, progress, checkpoint, checkpoint_every, chunk_steps)
+    cell, wall = _run_new_or_resumed(
+        ChuteCell, config, set, threads, progress, checkpoint, resume, checkpoint_every, chunk_steps
+    )
     summary: Dict[str, Any] = json.loads(cell.flat_summary_json())
     summary["wall_seconds"] = wall
     summary["threads"] = threads
@@ -615,14 +628,9 @@ def ring_shear(
     (``examples/dem/ring-shear/table-3.3-1.toml``; with a ``[clumps]`` table the thesis's angular
     particles, ``table-5.1-1.toml``) or a dict of its tables.
     """
-    if chunk_steps < 1 or checkpoint_every < 0:
-        raise ValueError("chunk_steps must be ≥ 1 and checkpoint_every ≥ 0")
-    text, fmt, source = _config(config)
-    if resume and checkpoint is not None and os.path.exists(checkpoint):
-        cell = RingShearCell.from_checkpoint(os.fspath(checkpoint), threads)
-    else:
-        cell = RingShearCell(text, fmt, source, _assignments(set), threads)
-    wall = _run_cell(cell, progress, checkpoint, checkpoint_every, chunk_steps)
+    cell, wall = _run_new_or_resumed(
+        RingShearCell, config, set, threads, progress, checkpoint, resume, checkpoint_every, chunk_steps
+    )
     summary: Dict[str, Any] = json.loads(cell.summary_json())
     summary["wall_seconds"] = wall
     summary["threads"] = threads
