@@ -169,15 +169,26 @@ pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
             }
             let mut w = t.split_whitespace();
             let ln = k + 1;
-            if is_atoms && hybrid {
+            if is_atoms {
+                // `atom_style sphere`: id type diameter density x y z; `hybrid sphere
+                // molecular`: id type x y z diameter density molecule-ID.
                 let id: u32 = num(w.next(), ln, "atom id")?;
                 let atom_type: u32 = num(w.next(), ln, "atom type")?;
-                let x: f64 = num(w.next(), ln, "x")?;
-                let y: f64 = num(w.next(), ln, "y")?;
-                let z: f64 = num(w.next(), ln, "z")?;
-                let diameter: f64 = num(w.next(), ln, "diameter")?;
-                let density: f64 = num(w.next(), ln, "density")?;
-                let molecule: u32 = num(w.next(), ln, "molecule id")?;
+                let mut position: [f64; 3] = [0.0; 3];
+                let (mut diameter, mut density) = (0.0, 0.0);
+                if !hybrid {
+                    diameter = num(w.next(), ln, "diameter")?;
+                    density = num(w.next(), ln, "density")?;
+                }
+                for (c, name) in position.iter_mut().zip(["x", "y", "z"]) {
+                    *c = num(w.next(), ln, name)?;
+                }
+                let mut molecule = 0;
+                if hybrid {
+                    diameter = num(w.next(), ln, "diameter")?;
+                    density = num(w.next(), ln, "density")?;
+                    molecule = num(w.next(), ln, "molecule id")?;
+                }
                 if index.insert(id, atoms.len()).is_some() {
                     return Err(perr(ln, format!("atom id {id} appears twice")));
                 }
@@ -186,31 +197,10 @@ pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
                     atom_type,
                     diameter,
                     density,
-                    position: [x, y, z],
+                    position,
                     velocity: [0.0; 3],
                     spin: [0.0; 3],
                     molecule,
-                });
-            } else if is_atoms {
-                let id: u32 = num(w.next(), ln, "atom id")?;
-                let atom_type: u32 = num(w.next(), ln, "atom type")?;
-                let diameter: f64 = num(w.next(), ln, "diameter")?;
-                let density: f64 = num(w.next(), ln, "density")?;
-                let x: f64 = num(w.next(), ln, "x")?;
-                let y: f64 = num(w.next(), ln, "y")?;
-                let z: f64 = num(w.next(), ln, "z")?;
-                if index.insert(id, atoms.len()).is_some() {
-                    return Err(perr(ln, format!("atom id {id} appears twice")));
-                }
-                atoms.push(DataAtom {
-                    id,
-                    atom_type,
-                    diameter,
-                    density,
-                    position: [x, y, z],
-                    velocity: [0.0; 3],
-                    spin: [0.0; 3],
-                    molecule: 0,
                 });
             } else {
                 let id: u32 = num(w.next(), ln, "atom id")?;
