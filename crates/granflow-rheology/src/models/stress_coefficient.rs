@@ -100,11 +100,15 @@ struct F1Factors<T> {
 }
 
 /// Grid on which the smallest root of Eq. 6.16 is bracketed: 4 points a decade on [1e-14, 1e-2],
-/// then steps of 0.005 up to 1 − 1e-9.
+/// steps of 0.005 on [0.01, 0.995], then 4 points a decade in 1 − F1 from 10^-2.5 down to 1e-9.
+/// Strictly increasing and inside (0, 1): F1 = 1 itself is never tried (G there belongs to no
+/// root), and the geometric tail brackets the steep rises of G that some parameter sets show
+/// within 10⁻³ of F1 = 1, which a step of 0.005 would jump over.
 fn f1_grid() -> impl Iterator<Item = f64> {
     let logs = (0..48).map(|k| 10f64.powf(-14.0 + 0.25 * k as f64));
-    let lins = (0..=198).map(|k| 0.01 + 0.005 * k as f64);
-    logs.chain(lins).chain(std::iter::once(1.0 - 1e-9))
+    let lins = (0..=197).map(|k| 0.01 + 0.005 * k as f64);
+    let tail = (0..=26).map(|k| 1.0 - 10f64.powf(-2.5 - 0.25 * k as f64));
+    logs.chain(lins).chain(tail)
 }
 
 impl StressCoefficient {
@@ -657,6 +661,43 @@ mod tests {
         while v < 0.999 * kt.max_solid_fraction {
             assert!(kt.g1(vs) <= kt.g1(v) && kt.g2(vs) <= kt.g2(v) && kt.g5(vs) <= kt.g5(v), "v = {v}");
             v += 0.001;
+        }
+    }
+
+    #[test]
+    fn the_bracketing_grid_rises_strictly_inside_the_open_unit_interval() {
+        let grid: Vec<f64> = f1_grid().collect();
+        assert!(grid.windows(2).all(|w| w[0] < w[1]));
+        assert!(grid[0] > 0.0 && *grid.last().unwrap() < 1.0);
+    }
+
+    #[test]
+    fn a_root_within_a_thousandth_of_one_is_found_and_has_finite_derivatives() {
+        // Found by the property tests: G rises from −3.7e-3 at F1 = 0.99960 to +0.81 at 0.99975.
+        // The old grid stepped from 0.995 to F1 = 1 (where G < 0 again) and returned 1 − 1e-9,
+        // which is no root; the implicit derivative there was not finite.
+        let m = StressCoefficient {
+            kinetic: KineticParams { max_solid_fraction: 0.3, restitution: 0.05 },
+            critical_state: CriticalStateLine {
+                gamma: 0.3,
+                lambda: 0.08765897146236724,
+                friction: 1.094608484485295,
+            },
+            random_loose_void_ratio: 2.5185085611699276,
+            quasi_static_inertial_number: 1.0458787185036796e-6,
+            beta1: Beta1Params { m1: 0.001, m2: 554.6241963030831, m3: 0.0, m4: 0.0, m5: 0.005 },
+        };
+        let (e, gd) = (2.514994449729867, 1.0);
+        let f1 = m.collisional_fraction_f64(e, gd, RHO).unwrap();
+        assert!(f1 > 0.9996 && f1 < 0.99975, "F1 = {f1}");
+        let below = f1 - 4.0 * f64::EPSILON;
+        assert!(m.f1_eval(below, e, gd, RHO).residual < 0.0 && m.f1_eval(f1, e, gd, RHO).residual >= 0.0);
+        let de = m.coefficients(Dual64::from(e).derivative(), Dual64::from(gd), RHO).unwrap();
+        let dg = m.coefficients(Dual64::from(e), Dual64::from(gd).derivative(), RHO).unwrap();
+        for c in [de, dg] {
+            for x in [c.beta1, c.beta2, c.beta3, c.collisional_fraction, c.critical_void_ratio] {
+                assert!(x.re.is_finite() && x.eps.is_finite(), "{x:?}");
+            }
         }
     }
 }
