@@ -17,6 +17,9 @@
 #        ONLY=clumps bench/lammps/compare.sh   (the clump rows only; needs no DATA;
 #        env CLUMPS="1000 13330", CLUMP_STEPS=STEPS)
 #        ONLY=chute   the chute rows only.
+#        ONLY=plane-shear   the plane-shear cell rows only (needs no DATA; env PLANE_STEPS=STEPS):
+#        `granflow dem bench plane-shear` (thesis Table 3.2 case C, 912 spheres, timed in its
+#        shearing phase) against bench/lammps/in.plane-shear on the state granflow writes.
 # The Hertz rows compare different dashpots (granflow: PFC form of thesis Eq. 3.3; LAMMPS:
 # damping tsuji): see docs/dem.md, "Performance".
 # Needs: lmp (Debian package lammps), mpirun (for 2 ranks), python3, cargo.
@@ -28,10 +31,12 @@ DATA=${DATA:-}
 ONLY=${ONLY:-all}
 CLUMPS=${CLUMPS:-1000 13330}
 CLUMP_STEPS=${CLUMP_STEPS:-$STEPS}
-case "$ONLY" in all|chute|clumps) ;; *) echo "ONLY=$ONLY: expected all, chute or clumps" >&2; exit 1;; esac
-CHUTE=0; CLUMP=0
-[ "$ONLY" != clumps ] && CHUTE=1
-[ "$ONLY" != chute ] && CLUMP=1
+PLANE_STEPS=${PLANE_STEPS:-$STEPS}
+case "$ONLY" in all|chute|clumps|plane-shear) ;; *) echo "ONLY=$ONLY: expected all, chute, clumps or plane-shear" >&2; exit 1;; esac
+CHUTE=0; CLUMP=0; PLANE=0
+[ "$ONLY" = all ] || [ "$ONLY" = chute ] && CHUTE=1
+[ "$ONLY" = all ] || [ "$ONLY" = clumps ] && CLUMP=1
+[ "$ONLY" = all ] || [ "$ONLY" = plane-shear ] && PLANE=1
 if [ $CHUTE = 1 ] && [ ! -f "$DATA" ]; then
   echo "data file '$DATA' not found (set DATA=, or ONLY=clumps for the clump rows alone)" >&2; exit 1
 fi
@@ -67,12 +72,16 @@ print(f"clumps {j['clumps']}: {j['spheres']} spheres, dt {j['time_step']:.4e} s,
 PY
   done
 fi
+if [ $PLANE = 1 ]; then
+  cp bench/lammps/in.plane-shear "$WORK/"
+  "$GF" dem bench plane-shear --steps 1 --write-data "$WORK/data.plane-shear" > "$WORK/plane.json"
+fi
 jget() { python3 -c "import json,sys; print(repr(json.load(open(sys.argv[1]))[sys.argv[2]]))" "$1" "$2"; }
 
 lammps() { # input workers [extra -var pairs] -> loop seconds
   local input=$1 w=$2; shift 2
   local cmd=(lmp -in "$input" -log none -var nsteps "$STEPS" "$@")
-  [ -n "${DT:-}" ] && [ "$input" != in.clumps ] && cmd+=(-var dt "$DT")
+  [ -n "${DT:-}" ] && [ "$input" = in.chute-hertz ] && cmd+=(-var dt "$DT")
   if [ "$w" -gt 1 ]; then cmd=(mpirun -np "$w" --oversubscribe "${cmd[@]}"); fi
   local out
   out=$( (cd "$WORK" && "${cmd[@]}" 2>&1) ) || true
@@ -87,6 +96,15 @@ lammps_clumps() { # clumps workers -> loop seconds
 }
 granflow_clumps() { # clumps threads -> wall seconds
   "$GF" dem bench clumps --clumps "$1" --steps "$CLUMP_STEPS" --threads "$2" \
+    | python3 -c 'import json,sys; print(json.load(sys.stdin)["wall_seconds"])'
+}
+lammps_plane() { # workers -> loop seconds
+  local j="$WORK/plane.json"
+  STEPS=$PLANE_STEPS lammps in.plane-shear "$1" -var data data.plane-shear -var dt "$(jget "$j" time_step)" \
+    -var skin "$(jget "$j" skin)" -var vbottom "$(jget "$j" bottom_velocity)" -var fz "$(jget "$j" top_load_per_sphere)"
+}
+granflow_plane() { # threads -> wall seconds
+  "$GF" dem bench plane-shear --steps "$PLANE_STEPS" --threads "$1" \
     | python3 -c 'import json,sys; print(json.load(sys.stdin)["wall_seconds"])'
 }
 granflow() { # problem threads -> wall seconds
@@ -104,6 +122,12 @@ for rep in $(seq "$REPS"); do
       echo "chute-hooke granflow $w $(granflow chute-hooke $w)" >> "$RES"
       echo "chute-hertz lammps $w $(lammps in.chute-hertz $w)" >> "$RES"
       echo "chute-hertz granflow $w $(granflow chute-hertz $w)" >> "$RES"
+    fi
+    if [ $PLANE = 1 ]; then
+      t=$(lammps_plane $w)
+      echo "plane-shear lammps $w $t" >> "$RES"
+      t=$(granflow_plane $w)
+      echo "plane-shear granflow $w $t" >> "$RES"
     fi
     if [ $CLUMP = 1 ]; then
       for n in $CLUMPS; do
@@ -154,4 +178,21 @@ for n in sys.argv[4:]:
               f"{nb * steps / gt:.3e} | {lt / gt:.2f} | {max(l)/min(l):.2f}, {max(g)/min(g):.2f} |")
 PY
 fi
-echo "($REPS repetitions of $STEPS steps (clumps: $CLUMP_STEPS), fastest run of each; load after: $(cut -d' ' -f1-3 /proc/loadavg))"
+if [ $PLANE = 1 ]; then
+# Simulated seconds per wall second: the same Δt in both, so this is the step-rate ratio.
+python3 - "$RES" "$PLANE_STEPS" "$WORK/plane.json" <<'PY'
+import sys, json, collections
+rows = collections.defaultdict(list)
+for line in open(sys.argv[1]):
+    p, code, w, t = line.split()
+    rows[(p, code, int(w))].append(float(t))
+steps = int(sys.argv[2]); j = json.load(open(sys.argv[3]))
+dt, n = j["time_step"], j["particles"]
+print(f"| plane-shear ({n} spheres, dt {dt:.3e} s) | workers | LAMMPS simulated s / wall s | granflow simulated s / wall s | granflow / LAMMPS | spread LAMMPS, granflow |")
+print("|---|---|---|---|---|---|")
+for w in (1, 2):
+    l, g = rows[("plane-shear", "lammps", w)], rows[("plane-shear", "granflow", w)]
+    print(f"| | {w} | {steps * dt / min(l):.4f} | {steps * dt / min(g):.4f} | {min(l) / min(g):.2f} | {max(l)/min(l):.2f}, {max(g)/min(g):.2f} |")
+PY
+fi
+echo "($REPS repetitions of $STEPS steps (clumps: $CLUMP_STEPS, plane-shear: $PLANE_STEPS), fastest run of each; load after: $(cut -d' ' -f1-3 /proc/loadavg))"

@@ -43,3 +43,30 @@ fn chute_without_data_names_the_flag() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--data"));
 }
+
+/// The plane-shear problem writes the state its clock starts from for LAMMPS: three atom types
+/// (flowing, bottom layer, top layer: 750 + 81 + 81 spheres), every sphere inside the box, and
+/// the load per top sphere σ_a A_h / 81 = 984 Pa · (9 · 0.04 m)² / 81 = 1.5744 N.
+#[test]
+fn plane_shear_writes_a_lammps_state_with_its_layers_as_types() {
+    let data = std::env::temp_dir().join(format!("granflow-bench-plane-{}.data", std::process::id()));
+    let o = Command::new(env!("CARGO_BIN_EXE_granflow"))
+        .args(["dem", "bench", "plane-shear", "--steps", "20", "--write-data"])
+        .arg(&data)
+        .output()
+        .expect("run granflow");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON line");
+    assert_eq!(j["particles"], 912);
+    assert!((j["top_load_per_sphere"].as_f64().unwrap() - 1.5744).abs() < 1e-12);
+    let text = std::fs::read_to_string(&data).expect("data file");
+    std::fs::remove_file(&data).ok();
+    let file = granflow_dem::io::lammps_data::read(text.as_bytes()).expect("readable");
+    assert_eq!(file.atom_types, 3);
+    let count = |t: u32| file.atoms.iter().filter(|a| a.atom_type == t).count();
+    assert_eq!((count(1), count(2), count(3)), (750, 81, 81));
+    for a in &file.atoms {
+        let r = 0.5 * a.diameter;
+        assert!(a.position[2] - r >= file.lo[2] - 1e-12 && a.position[2] + r <= file.hi[2] + 1e-12, "{a:?}");
+    }
+}

@@ -18,6 +18,11 @@ pub enum Problem {
     ChuteHertz,
     /// 912 spheres in a plane-shear-like dense periodic box (thesis App. A.1 geometry).
     ShearCell,
+    /// The plane-shear cell itself (thesis Sec. 3.2, App. A.1) at Table 3.2 case C (d = 40 mm,
+    /// σz = 984 Pa, bottom layer at 6.29 m/s, 912 spheres): generated, consolidated and ramped
+    /// to the full velocity before the clock starts, then timed in the shearing phase with the
+    /// servo of the top layer and the sampling included.
+    PlaneShear,
     /// A dense packing of the thesis's angular clumps (App. A.4 template, 3 spheres each, the
     /// volume of a 5 mm sphere) on a floor, periodic in x and y, with gravity; `--clumps N`.
     Clumps,
@@ -64,11 +69,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Problem::ChuteHooke => "chute-hooke",
         Problem::ChuteHertz => "chute-hertz",
         Problem::ShearCell => "shear-cell",
+        Problem::PlaneShear => "plane-shear",
         Problem::Clumps => "clumps",
     };
     let is_clumps = matches!(args.problem, Problem::Clumps);
-    if !is_clumps && (args.clumps.is_some() || args.write_data.is_some()) {
-        bail!("--clumps and --write-data belong to the clumps problem, not {name}");
+    if !is_clumps && args.clumps.is_some() {
+        bail!("--clumps belongs to the clumps problem, not {name}");
+    }
+    if !matches!(args.problem, Problem::Clumps | Problem::PlaneShear) && args.write_data.is_some() {
+        bail!("--write-data belongs to the clumps and plane-shear problems, not {name}");
+    }
+    if matches!(args.problem, Problem::PlaneShear) {
+        let result = super::with_threads(args.threads, move || plane_shear(&args))??;
+        println!("{}", serde_json::to_string(&result)?);
+        return Ok(());
     }
     let n_clumps = args.clumps.unwrap_or(RING_SHEAR_CLUMPS);
     if is_clumps && !(1..=problems::MAX_PACKING_CLUMPS).contains(&n_clumps) {
@@ -82,7 +96,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("{name} needs --data FILE (a LAMMPS data file)"))?;
             Some(super::read_data_file(path)?)
         }
-        Problem::ShearCell | Problem::Clumps => None,
+        Problem::ShearCell | Problem::PlaneShear | Problem::Clumps => None,
     };
     let threads = args.threads;
     let result = super::with_threads(threads, move || -> anyhow::Result<serde_json::Value> {
@@ -94,12 +108,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         sim.setup()?;
         if let Some(path) = &args.write_data {
-            let f =
-                std::fs::File::create(path).with_context(|| format!("--write-data {}", path.display()))?;
-            let mut out = std::io::BufWriter::new(f);
-            granflow_dem::io::lammps_data::write_hybrid(&sim, &mut out)
-                .and_then(|()| std::io::Write::flush(&mut out).map_err(Into::into))
-                .with_context(|| format!("--write-data {}", path.display()))?;
+            write_data(&sim, path)?;
         }
         let touching = clumps_in_contact(&sim);
         let rebuilds0 = sim.rebuild_count();
@@ -129,6 +138,66 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })??;
     println!("{}", serde_json::to_string(&result)?);
     Ok(())
+}
+
+/// Writes the state of `sim` as a LAMMPS data file (`--write-data`).
+fn write_data(sim: &granflow_dem::Simulation, path: &std::path::Path) -> anyhow::Result<()> {
+    let f = std::fs::File::create(path).with_context(|| format!("--write-data {}", path.display()))?;
+    let mut out = std::io::BufWriter::new(f);
+    granflow_dem::io::lammps_data::write_hybrid(sim, &mut out)
+        .and_then(|()| std::io::Write::flush(&mut out).map_err(Into::into))
+        .with_context(|| format!("--write-data {}", path.display()))
+}
+
+/// The `plane-shear` problem: Table 3.2 case C's cell run to its shearing phase, then `steps`
+/// timed steps of the cell (engine step, servo, bottom layer, sampling). Besides the throughput
+/// the JSON carries what `bench/lammps/in.plane-shear` needs to run the same state: Δt, the skin,
+/// the bottom velocity and the load on the top layer per sphere (σ_a A_h / N, the constant force
+/// granflow's servo wall holds to round-off with f_R = 1; `granflow_cells::servo`).
+fn plane_shear(args: &Args) -> anyhow::Result<serde_json::Value> {
+    use granflow_cells::driver::Phase;
+    use granflow_cells::plane_shear::{PlaneShearCell, PlaneShearConfig};
+    // Table 3.2 case C as examples/dem/table-3.2-C.toml gives it (d = 0.04 m, 984 Pa, 6.29 m/s).
+    let mut config = PlaneShearConfig::new(0.04, 984.0, 6.29);
+    config.cell.seed = args.seed;
+    let mut cell = PlaneShearCell::new(config)?;
+    while matches!(cell.phase(), Phase::Growth | Phase::Consolidation | Phase::Ramp) {
+        cell.advance(1000)?;
+    }
+    if cell.phase() != Phase::Shearing {
+        bail!("the plane-shear cell did not reach its shearing phase (phase {:?})", cell.phase());
+    }
+    if let Some(path) = &args.write_data {
+        write_data(&cell.sim, path)?;
+    }
+    let sim = &cell.sim;
+    let (lx, ly) = (sim.config().domain.lengths()[0], sim.config().domain.lengths()[1]);
+    let top = sim.groups().iter().position(|g| g.name == "top").context("the cell has no top group")?;
+    let top_spheres = sim.particles.group.iter().filter(|&&g| g as usize == top).count();
+    let load_per_sphere = cell.config().control.sigma_z * lx * ly / top_spheres as f64;
+    let (t0_sim, rebuilds0) = (sim.time(), sim.rebuild_count());
+    let t0 = Instant::now();
+    cell.advance(args.steps)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let sim = &cell.sim;
+    let n = sim.particles.len();
+    Ok(serde_json::json!({
+        "problem": "plane-shear",
+        "particles": n,
+        "steps": args.steps,
+        "threads": rayon::current_num_threads(),
+        "time_step": sim.time_step(),
+        "neighbor_rebuilds": sim.rebuild_count() - rebuilds0,
+        "neighbor_pairs": sim.neighbor_pairs(),
+        "contacts": sim.thermo().contacts,
+        "wall_seconds": wall,
+        "particle_steps_per_second": n as f64 * args.steps as f64 / wall,
+        "simulated_seconds_per_wall_second": (sim.time() - t0_sim) / wall,
+        "skin": sim.config().skin,
+        "bottom_velocity": cell.config().shear.bottom_velocity,
+        "top_load_per_sphere": load_per_sphere,
+        "state_fingerprint": format!("{:016x}", state_fingerprint(&sim.particles)),
+    }))
 }
 
 /// Fraction of the clumps with at least one member touching another clump or a wall (before

@@ -227,9 +227,12 @@ pub fn read(reader: impl BufRead) -> Result<DataFile, DemError> {
 
 /// Writes the state of `sim` as a LAMMPS data file for `atom_style hybrid sphere molecular`
 /// (see the module documentation for the columns), SI units (LAMMPS `units si`): every sphere
-/// is an atom of type 1 with its id, diameter 2R and density; a clump member's molecule id is
+/// is an atom with its id, diameter 2R and density, of type 1 + its motion group's index (free
+/// spheres and clump members type 1; the first prescribed group, e.g. a shear cell's bottom
+/// layer, type 2, and so on, so that a LAMMPS input can select the groups by type); a clump member's molecule id is
 /// its clump's id (the `body` column, its first member's id) and its density the clump's M/V, a single sphere's
-/// molecule id is 0 and its density m/(4/3 π R³). The box is the domain; along periodic axes
+/// molecule id is 0 and its density m/(4/3 π R³). The box is the domain, widened along
+/// non-periodic axes where spheres reach past it (a servo-driven layer can); along periodic axes
 /// the positions are wrapped into it and the image flags say where each member lies unwrapped
 /// (x_i = X + R(q) b_i from its clump's centre of mass), so that LAMMPS rebuilds every clump
 /// whole across the periodic sides. Numbers are written in Rust's shortest round-trip form, so
@@ -261,11 +264,22 @@ pub fn write_hybrid(sim: &crate::Simulation, mut w: impl std::io::Write) -> Resu
     }
     writeln!(w, "LAMMPS data file from granflow (atom_style hybrid sphere molecular, units si)")?;
     writeln!(w)?;
+    let types = p.group.iter().max().map_or(1, |&g| g as usize + 1);
     writeln!(w, "{} atoms", p.len())?;
-    writeln!(w, "1 atom types")?;
+    writeln!(w, "{types} atom types")?;
     writeln!(w)?;
     for (a, name) in ["x", "y", "z"].iter().enumerate() {
-        writeln!(w, "{} {} {name}lo {name}hi", dom.lo[a], dom.hi[a])?;
+        // LAMMPS drops atoms outside a fixed boundary; granflow lets a prescribed group (a
+        // servo-driven layer) leave the domain along a non-periodic axis, so the box there
+        // is widened to hold every sphere whole.
+        let (mut lo, mut hi) = (dom.lo[a], dom.hi[a]);
+        if !dom.periodic[a] {
+            for (x, r) in unwrapped.iter().zip(&p.radius) {
+                lo = lo.min(x[a] - r);
+                hi = hi.max(x[a] + r);
+            }
+        }
+        writeln!(w, "{lo} {hi} {name}lo {name}hi")?;
     }
     writeln!(w)?;
     writeln!(w, "Atoms # hybrid")?;
@@ -289,8 +303,9 @@ pub fn write_hybrid(sim: &crate::Simulation, mut w: impl std::io::Write) -> Resu
         let molecule = if sim.clump_of(k).is_some() { p.body[k] } else { 0 };
         writeln!(
             w,
-            "{} 1 {} {} {} {} {} {} {} {} {}",
+            "{} {} {} {} {} {} {} {} {} {} {}",
             p.id[k],
+            p.group[k] as usize + 1,
             x[0],
             x[1],
             x[2],
@@ -389,5 +404,30 @@ mod tests {
         }
         // The first clump straddles x = 0: some member has an image along x.
         assert!(straddles, "{text}");
+    }
+
+    /// Motion groups become atom types (free 1, the first prescribed group 2, …), and a
+    /// prescribed layer above the domain's top widens the box there so LAMMPS keeps it.
+    #[test]
+    fn groups_are_atom_types_and_the_box_holds_every_sphere() {
+        use crate::{Domain, Material, Motion, ParticleSpec, SimConfig, Simulation};
+        let domain = Domain { lo: [0.0; 3], hi: [0.1, 0.1, 0.1], periodic: [true, true, false] };
+        let mut sim = Simulation::new(SimConfig::new(domain, Material::thesis_table_3_1(), 0.01)).unwrap();
+        let bottom = sim.add_group("bottom", Motion::Prescribed, [0.05, 0.05, 0.005]);
+        let top = sim.add_group("top", Motion::Prescribed, [0.05, 0.05, 0.1]);
+        for (g, z) in [(bottom, 0.005), (top, 0.1)] {
+            let mut s = ParticleSpec::new([0.05, 0.05, z], 0.005);
+            s.group = g;
+            sim.add_particle(s).unwrap();
+        }
+        sim.add_particle(ParticleSpec::new([0.05, 0.05, 0.05], 0.005)).unwrap();
+        let mut text = Vec::new();
+        write_hybrid(&sim, &mut text).unwrap();
+        let d = read(text.as_slice()).unwrap();
+        assert_eq!(d.atom_types, 3);
+        let types: Vec<u32> = d.atoms.iter().map(|a| a.atom_type).collect();
+        assert_eq!(types, [2, 3, 1]);
+        assert_eq!((d.lo[2], d.hi[2]), (0.0, 0.1 + 0.005));
+        assert_eq!((d.lo[0], d.hi[0]), (0.0, 0.1));
     }
 }
