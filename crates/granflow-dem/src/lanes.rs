@@ -11,12 +11,6 @@
 //! square root or a division of two contacts costs one instruction and the two dependency
 //! chains run side by side; elsewhere they are a plain pair.
 //!
-//! Where the CPU has AVX (detected at run time, [`wide_lanes`]), the force pass is compiled a
-//! second time with AVX enabled and runs its four-contact groups on [`F4w`], one 256-bit
-//! register, instead of [`F4`]'s two SSE2 registers; the operations are the same IEEE
-//! operations lane by lane (no fused multiply-add), so both paths give the same bits, which
-//! `tests/restart.rs` checks on a whole run.
-//!
 //! Written by hand rather than taken from a SIMD crate (`wide::f64x2` would serve): the kernel
 //! needs only these few operations, and each is pinned here to the exact scalar IEEE operation,
 //! which the bit-identity with the scalar kernels (tested below) depends on.
@@ -432,143 +426,6 @@ impl Lanes<4> for F4 {
     }
 }
 
-/// Four f64 lanes in one AVX register (x86_64 only). Its methods are `#[inline(always)]` and
-/// are only ever called from functions compiled with `#[target_feature(enable = "avx")]`
-/// behind a run-time check ([`wide_lanes`]), where the AVX intrinsics inline; nowhere else.
-#[cfg(target_arch = "x86_64")]
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct F4w(std::arch::x86_64::__m256d);
-
-#[cfg(target_arch = "x86_64")]
-mod wide {
-    use super::{F4w, Lanes};
-    use std::arch::x86_64::*;
-    use std::ops::{Add, Div, Mul, Neg, Sub};
-
-    // SAFETY (every block below): AVX is present — F4w values exist only inside functions
-    // compiled with AVX enabled and entered after `is_x86_feature_detected!("avx")` (see
-    // `wide_lanes`); no memory is touched except through the arrays passed by value.
-    macro_rules! opw {
-        ($t:ident, $f:ident, $i:ident) => {
-            impl $t for F4w {
-                type Output = F4w;
-                #[inline(always)]
-                fn $f(self, o: F4w) -> F4w {
-                    unsafe { F4w($i(self.0, o.0)) }
-                }
-            }
-        };
-    }
-    opw!(Add, add, _mm256_add_pd);
-    opw!(Sub, sub, _mm256_sub_pd);
-    opw!(Mul, mul, _mm256_mul_pd);
-    opw!(Div, div, _mm256_div_pd);
-
-    impl Neg for F4w {
-        type Output = F4w;
-        #[inline(always)]
-        fn neg(self) -> F4w {
-            unsafe { F4w(_mm256_xor_pd(self.0, _mm256_set1_pd(-0.0))) }
-        }
-    }
-
-    impl Lanes<4> for F4w {
-        type Mask = F4w;
-        #[inline(always)]
-        fn from_array(a: [f64; 4]) -> Self {
-            unsafe { F4w(_mm256_setr_pd(a[0], a[1], a[2], a[3])) }
-        }
-        #[inline(always)]
-        fn splat(a: f64) -> Self {
-            unsafe { F4w(_mm256_set1_pd(a)) }
-        }
-        #[inline(always)]
-        fn to_array(self) -> [f64; 4] {
-            let mut out = [0.0; 4];
-            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
-            out
-        }
-        #[inline(always)]
-        fn sqrt(self) -> Self {
-            unsafe { F4w(_mm256_sqrt_pd(self.0)) }
-        }
-        /// `vmaxpd` returns its second operand (0) when either is NaN, as `maxpd` does.
-        #[inline(always)]
-        fn max0(self) -> Self {
-            unsafe { F4w(_mm256_max_pd(self.0, _mm256_setzero_pd())) }
-        }
-        #[inline(always)]
-        fn abs(self) -> Self {
-            unsafe { F4w(_mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0)) }
-        }
-        /// Ordered, quiet `>` (false for NaN, as the scalar `>` and SSE2's `cmpgtpd`).
-        #[inline(always)]
-        fn gt(self, o: Self) -> F4w {
-            unsafe { F4w(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0)) }
-        }
-        /// Ordered, quiet `==` (as the scalar `==` and `cmpeqpd`).
-        #[inline(always)]
-        fn eq(self, o: Self) -> F4w {
-            unsafe { F4w(_mm256_cmp_pd::<_CMP_EQ_OQ>(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn select(m: F4w, a: Self, b: Self) -> Self {
-            unsafe { F4w(_mm256_blendv_pd(b.0, a.0, m.0)) }
-        }
-        #[inline(always)]
-        fn or(a: F4w, b: F4w) -> F4w {
-            unsafe { F4w(_mm256_or_pd(a.0, b.0)) }
-        }
-        #[inline(always)]
-        fn mask_to_array(m: F4w) -> [bool; 4] {
-            let bits = unsafe { _mm256_movemask_pd(m.0) };
-            [bits & 1 != 0, bits & 2 != 0, bits & 4 != 0, bits & 8 != 0]
-        }
-    }
-}
-
-/// Whether the force pass runs its four-contact groups on AVX ([`F4w`]): true where the CPU
-/// has AVX, unless [`set_wide_lanes`] turned it off. The numbers do not depend on it.
-#[inline]
-pub fn wide_lanes() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::sync::atomic::Ordering;
-        match WIDE.load(Ordering::Relaxed) {
-            0 => false,
-            1 => true,
-            _ => {
-                let on = std::arch::is_x86_feature_detected!("avx");
-                WIDE.store(on as u8, Ordering::Relaxed);
-                on
-            }
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    false
-}
-
-/// Turns the AVX path of the force pass off (`false`) or back on where the CPU has AVX
-/// (`true`); returns whether it is on. For comparisons of the two paths (tests, benchmarks);
-/// both give the same bits.
-pub fn set_wide_lanes(on: bool) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let on = on && std::arch::is_x86_feature_detected!("avx");
-        WIDE.store(on as u8, std::sync::atomic::Ordering::Relaxed);
-        on
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = on;
-        false
-    }
-}
-
-/// 0: off, 1: on, 2: not yet detected.
-#[cfg(target_arch = "x86_64")]
-static WIDE: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(2);
-
 /// A 3-vector of lanes (component-major: x of every contact, then y, then z).
 pub(crate) type VL<L> = [L; 3];
 
@@ -639,39 +496,6 @@ mod tests {
                 assert_eq!(fa.gt(fb).get(), [a > b, b > a]);
                 let s = F2::select(fa.gt(fb), fa, fb).get();
                 assert_eq!(s[0].to_bits(), if a > b { a } else { b }.to_bits());
-            }
-        }
-    }
-
-    /// The AVX lanes against the scalar operations, NaN and signed zeros included (run where
-    /// the CPU has AVX; elsewhere F4w is never used).
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn wide_lanes_give_the_scalar_bits() {
-        if !std::arch::is_x86_feature_detected!("avx") {
-            return;
-        }
-        let xs = [1.0f64, -2.5, 3.0e-300, 7.0 / 3.0, -0.0, 1e300, f64::NAN, f64::INFINITY];
-        for &a in &xs {
-            for &b in &xs {
-                let (wa, wb) = (F4w::from_array([a, b, a, b]), F4w::from_array([b, a, a, b]));
-                let bits = |x: F4w| x.to_array().map(f64::to_bits);
-                let scalar = |f: fn(f64, f64) -> f64| [f(a, b), f(b, a), f(a, a), f(b, b)].map(f64::to_bits);
-                assert_eq!(bits(wa + wb), scalar(|x, y| x + y));
-                assert_eq!(bits(wa - wb), scalar(|x, y| x - y));
-                assert_eq!(bits(wa * wb), scalar(|x, y| x * y));
-                assert_eq!(bits(wa / wb), scalar(|x, y| x / y));
-                assert_eq!(bits(-wa), [-a, -b, -a, -b].map(f64::to_bits));
-                assert_eq!(bits(wa.abs()), [a, b, a, b].map(|x| x.abs().to_bits()));
-                assert_eq!(bits(wa.abs().sqrt()), [a, b, a, b].map(|x| x.abs().sqrt().to_bits()));
-                // max0 as F2's: NaN gives 0 (maxpd and vmaxpd return the second operand).
-                assert_eq!(bits(wa.max0()), [a, b, a, b].map(|x| F2::splat(x).max0().get()[0].to_bits()));
-                assert_eq!(F4w::mask_to_array(wa.gt(wb)), [a > b, b > a, false, false]);
-                assert_eq!(F4w::mask_to_array(wa.eq(wb)), [a == b, b == a, a == a, b == b]);
-                let pick = F4w::select(wa.gt(wb), wa, wb).to_array().map(f64::to_bits);
-                let expect =
-                    [(a, b), (b, a), (a, a), (b, b)].map(|(x, y)| if x > y { x } else { y }.to_bits());
-                assert_eq!(pick, expect);
             }
         }
     }

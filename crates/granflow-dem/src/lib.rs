@@ -42,7 +42,6 @@ pub mod group;
 pub mod insertion;
 pub mod io;
 mod lanes;
-pub use lanes::{set_wide_lanes, wide_lanes};
 pub mod material;
 pub mod neighbor;
 pub mod particles;

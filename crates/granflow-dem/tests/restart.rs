@@ -2,7 +2,6 @@
 //! uninterrupted one (contact history, neighbour list, sort order, prescribed groups, moving
 //! walls, random stream included); the same set-up gives the same numbers for 1 and 2 threads.
 
-use granflow_dem::contact::{ContactModel, HookeParams};
 use granflow_dem::insertion::{SizeClass, random_packing};
 use granflow_dem::{
     Domain, FORCE_CHUNK, Material, Motion, ParticleSpec, PlaneWall, SimConfig, Simulation, checkpoint,
@@ -16,11 +15,6 @@ fn build(seed: u64) -> Simulation {
 /// The set-up of `build`, `tiles` × `tiles` times as wide in x and y (same heights and packing
 /// density): 280 tiles² spheres.
 fn build_tiled(seed: u64, tiles: usize) -> Simulation {
-    build_tiled_with(seed, tiles, ContactModel::default())
-}
-
-/// [`build_tiled`] with the contact law `contact`.
-fn build_tiled_with(seed: u64, tiles: usize, contact: ContactModel) -> Simulation {
     let t = tiles as f64;
     let (lx, ly, lz) = (0.25 * t, 0.25 * t, 0.3);
     let domain = Domain { lo: [0.0; 3], hi: [lx, ly, lz], periodic: [true, true, false] };
@@ -35,7 +29,6 @@ fn build_tiled_with(seed: u64, tiles: usize, contact: ContactModel) -> Simulatio
     let mut cfg = SimConfig::new(domain, material, 0.025);
     cfg.gravity = [0.5, 0.0, -9.81];
     cfg.sort_interval = 2;
-    cfg.contact = contact;
     let mut sim = Simulation::new(cfg).unwrap();
     // A rough base layer moving in x (prescribed group) and a lid wall moving down.
     let base = sim.add_group("base", Motion::Prescribed, [lx / 2.0, ly / 2.0, 0.01]);
@@ -160,39 +153,6 @@ fn same_seed_same_numbers_for_one_and_two_threads() {
     assert_eq!(one, run(1, 4).0, "same seed, same thread count");
     assert_eq!(one, run(2, 4).0, "thread count must not change the results");
     assert_ne!(one, run(1, 5).0, "a different seed gives a different packing");
-}
-
-/// The force pass's AVX path (four contacts in one 256-bit register, where the CPU has AVX)
-/// gives the bits of the SSE2 path, for the Hertz-Mindlin and the Hooke kernels: 1120 spheres,
-/// 600 steps of collisions, sliding and a moving base. (Where the CPU lacks AVX both runs take
-/// the SSE2 path and the test says so.)
-#[test]
-fn the_avx_force_pass_gives_the_bits_of_the_sse2_one() {
-    let hooke = ContactModel::Hooke(HookeParams {
-        kn: 2e4,
-        kt: None,
-        gamma_n: 50.0,
-        gamma_t: None,
-        friction: 0.5,
-        tangential_damping: true,
-        limit_damping: false,
-    });
-    for contact in [ContactModel::default(), hooke] {
-        let run = |wide: bool| {
-            let on = granflow_dem::set_wide_lanes(wide);
-            let mut s = build_tiled_with(6, 2, contact);
-            s.run(600).unwrap();
-            (fingerprint(&s), on)
-        };
-        let (narrow, off) = run(false);
-        let (wide, on) = run(true);
-        assert!(!off);
-        if !on {
-            println!("this CPU has no AVX: both runs took the SSE2 path");
-        }
-        assert_eq!(narrow, wide, "{contact:?}: the AVX path changed the numbers");
-    }
-    granflow_dem::set_wide_lanes(true);
 }
 
 /// Contact history must follow the spheres through re-sorting of the columns: the same run with

@@ -51,10 +51,6 @@ pub struct Args {
     /// Seed of the `clumps` packing.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Run the force pass's four-contact groups on two SSE2 registers even where the CPU has
-    /// AVX (the same numbers, bit for bit: for measuring what the AVX path gains).
-    #[arg(long)]
-    no_wide_lanes: bool,
     /// Write the state the clock starts from as a LAMMPS data file (`atom_style hybrid sphere
     /// molecular`, SI units) for `bench/lammps/in.clumps` (`clumps` problem only).
     #[arg(long)]
@@ -69,7 +65,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.steps == 0 {
         bail!("--steps must be at least 1");
     }
-    let wide = granflow_dem::set_wide_lanes(!args.no_wide_lanes);
     let name = match args.problem {
         Problem::ChuteHooke => "chute-hooke",
         Problem::ChuteHertz => "chute-hertz",
@@ -85,8 +80,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--write-data belongs to the clumps and plane-shear problems, not {name}");
     }
     if matches!(args.problem, Problem::PlaneShear) {
-        let mut result = super::with_threads(args.threads, move || plane_shear(&args))??;
-        result["wide_lanes"] = wide.into();
+        let result = super::with_threads(args.threads, move || plane_shear(&args))??;
         println!("{}", serde_json::to_string(&result)?);
         return Ok(());
     }
@@ -140,7 +134,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "clumps_in_contact_at_start": touching,
             "skin": sim.config().skin,
             "state_fingerprint": format!("{:016x}", state_fingerprint(&sim.particles)),
-            "wide_lanes": wide,
         }))
     })??;
     println!("{}", serde_json::to_string(&result)?);

@@ -257,34 +257,6 @@ impl<K: PackedKernel> PassCtx<'_, K> {
     /// long dependency chains of consecutive contacts (square roots, divisions) overlap
     /// instead of being cut by mispredicted branches.
     pub(crate) fn chunk(&self, c: usize, cols: PairCols<'_>, acc: &mut [ForceSums], bufs: &mut ChunkBufs) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::lanes::wide_lanes() {
-            // SAFETY: `wide_lanes` is true only where the CPU has AVX.
-            unsafe { self.chunk_avx(c, cols, acc, bufs) };
-            return;
-        }
-        self.chunk_in::<F4>(c, cols, acc, bufs);
-    }
-
-    /// [`PassCtx::chunk`] compiled with AVX, its four-contact groups on one 256-bit register.
-    ///
-    /// # Safety
-    /// The CPU must have AVX.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    unsafe fn chunk_avx(&self, c: usize, cols: PairCols<'_>, acc: &mut [ForceSums], bufs: &mut ChunkBufs) {
-        self.chunk_in::<crate::lanes::F4w>(c, cols, acc, bufs);
-    }
-
-    /// The body of [`PassCtx::chunk`], with `L4` the four-lane type.
-    #[inline(always)]
-    fn chunk_in<L4: Lanes<4>>(
-        &self,
-        c: usize,
-        cols: PairCols<'_>,
-        acc: &mut [ForceSums],
-        bufs: &mut ChunkBufs,
-    ) {
         let lo = c * CHUNK;
         let hi = lo + acc.len();
         let p0 = self.a_start[lo] as usize;
@@ -309,7 +281,7 @@ impl<K: PackedKernel> PassCtx<'_, K> {
         let dt = self.dt;
         let mut h = 0;
         while h + 4 <= nh {
-            self.contacts_packed::<L4, 4>(&hits[h..nh], state, rec, acc, lo, &mut bufs.cross);
+            self.contacts_packed::<F4, 4>(&hits[h..nh], state, rec, acc, lo, &mut bufs.cross);
             h += 4;
         }
         while h + 2 <= nh {
