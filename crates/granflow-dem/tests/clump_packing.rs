@@ -28,7 +28,9 @@ fn packing_is_dense_at_rest_and_reproducible() {
     }
     let share = touching.iter().filter(|&&t| t).count() as f64 / n as f64;
     assert!(share > 0.5, "only {share} of the clumps touch another clump or the floor");
-    let again = problems::clump_packing(n, 3).unwrap();
+    // Both set up: the first list build re-sorts spheres and clumps alike.
+    let mut again = problems::clump_packing(n, 3).unwrap();
+    again.setup().unwrap();
     assert_eq!(again.bodies().position, sim.bodies().position);
 }
 

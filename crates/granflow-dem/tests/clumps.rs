@@ -584,7 +584,9 @@ fn clumps_cross_periodic_boundaries_whole_and_collide_across_them() {
     }
     assert!(contacts > 0, "the clumps meet across the boundary");
     let bd = sim.bodies();
-    assert!(bd.velocity[0][0] < 0.0 && bd.velocity[1][0] > 0.0, "they bounced: {:?}", bd.velocity);
+    // Clump a has id 1 (its first member's), b id 4; their indices follow the sphere sort.
+    let (ia, ib) = (sim.clump_index(1).unwrap(), sim.clump_index(4).unwrap());
+    assert!(bd.velocity[ia][0] < 0.0 && bd.velocity[ib][0] > 0.0, "they bounced: {:?}", bd.velocity);
     for (c, x) in bd.position.iter().flatten().enumerate() {
         assert!((-0.01..0.11).contains(x), "centre {c} wrapped into the box: {x}");
     }

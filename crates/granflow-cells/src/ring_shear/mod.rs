@@ -221,8 +221,8 @@ struct CellState {
     phase_steps: u64,
     flow_ids: Vec<u32>,
     full_radius: Vec<f64>,
-    /// The flowing clumps (engine clump indices; stable) and their present size relative to
-    /// the full one (the volume of the sphere each replaced).
+    /// The flowing clumps by id (the engine's clump indices change at re-sorts) and their
+    /// present size relative to the full one (the volume of the sphere each replaced).
     clumps: Vec<u32>,
     clump_size: f64,
     clump_start: f64,
@@ -301,9 +301,11 @@ impl RingShearCell {
                 let _ = grown.set_radius(k, rf);
             }
         }
-        for &b in &self.state.clumps {
+        for &id in &self.state.clumps {
             // Likewise a full-size clump.
-            let _ = grown.scale_clump(b as usize, 1.0 / self.state.clump_size);
+            if let Some(b) = grown.clump_index(id) {
+                let _ = grown.scale_clump(b, 1.0 / self.state.clump_size);
+            }
         }
         grown.critical_time_step()
     }

@@ -213,7 +213,8 @@ impl RingShearCell {
             match (q, &shape) {
                 (Some(q), Some(shape)) => {
                     sim.add_sphere_or_clump(ParticleSpec::new(p.position, p.radius), Some((shape, q)))?;
-                    clumps.push((sim.bodies().len() - 1) as u32);
+                    let b = sim.bodies().len() - 1;
+                    clumps.push(sim.bodies().id[b]);
                 }
                 _ => {
                     let k = sim.add_particle(ParticleSpec::new(p.position, p.radius))?;
@@ -289,8 +290,8 @@ impl RingShearCell {
             let k = sim.index_of(id).ok_or_else(|| DemError::InvalidSetup("flowing sphere lost".into()))?;
             sim.set_radius(k, 0.5 * rf)?;
         }
-        for &b in &clumps {
-            sim.scale_clump(b as usize, clump_size)?;
+        for &id in &clumps {
+            sim.scale_clump(clump_index(&sim, id)?, clump_size)?;
         }
         let plate_spheres = ring.len();
         let solids_volume = flow_volume + plate_spheres as f64 * PI / 6.0 * d * d * d;
@@ -354,8 +355,8 @@ impl RingShearCell {
                 let f0 = self.state.clump_start;
                 let target =
                     if stage == stages { 1.0 } else { f0 + (1.0 - f0) * stage as f64 / stages as f64 };
-                for &b in &self.state.clumps {
-                    self.sim.scale_clump(b as usize, target / self.state.clump_size)?;
+                for &id in &self.state.clumps {
+                    self.sim.scale_clump(clump_index(&self.sim, id)?, target / self.state.clump_size)?;
                 }
                 self.state.clump_size = target;
             }
@@ -369,8 +370,8 @@ impl RingShearCell {
                     self.sim.particles.spin[k] = [0.0; 3];
                 }
             }
-            for &b in &self.state.clumps {
-                self.sim.set_clump_velocity(b as usize, [0.0; 3], [0.0; 3])?;
+            for &id in &self.state.clumps {
+                self.sim.set_clump_velocity(clump_index(&self.sim, id)?, [0.0; 3], [0.0; 3])?;
             }
             if self.state.phase_steps == gs * stages {
                 self.check_contained()?;
@@ -406,6 +407,12 @@ impl RingShearCell {
         }
         Ok(())
     }
+}
+
+/// Current index of the flowing clump with id `id` (clump indices change when the engine
+/// re-sorts its spheres; ids do not).
+pub(crate) fn clump_index(sim: &Simulation, id: u32) -> Result<usize, DemError> {
+    sim.clump_index(id).ok_or_else(|| DemError::InvalidSetup(format!("flowing clump id {id} lost")))
 }
 
 #[cfg(test)]

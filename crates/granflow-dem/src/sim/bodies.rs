@@ -172,9 +172,70 @@ impl Simulation {
     }
 
     /// Index of the clump sphere `index` belongs to (`None` for a single sphere).
+    ///
+    /// Clump indices, like sphere indices, change when the spheres are re-sorted (every
+    /// [`SimConfig::sort_interval`](crate::SimConfig::sort_interval) list builds; the clumps
+    /// follow their members' order); a clump's id
+    /// (`bodies().id`, its first member's id) does not: [`Simulation::clump_index`] finds it.
     pub fn clump_of(&self, index: usize) -> Option<usize> {
         let b = self.clump_of[index];
         (b != NO_BODY).then_some(b as usize)
+    }
+
+    /// Current index of the clump with id `clump_id` (`None` if there is none).
+    pub fn clump_index(&self, clump_id: u32) -> Option<usize> {
+        let k = self.index_of(clump_id)?;
+        self.clump_of(k).filter(|&b| self.bodies.id[b] == clump_id)
+    }
+
+    /// Puts the clumps in the order of their first members' sphere indices (after a re-sort
+    /// of the spheres), so that the per-clump passes (member placement, force and torque sums,
+    /// rotation) walk the clump and sphere columns in step instead of jumping through them. Each
+    /// clump keeps its members in their order, so every per-clump sum is formed as before; only
+    /// sums over all clumps (kinetic energy) change order.
+    pub(crate) fn sort_bodies_by_members(&mut self) {
+        let bd = &self.bodies;
+        let nb = bd.len();
+        if nb == 0 {
+            return;
+        }
+        let first: Vec<u32> =
+            (0..nb).map(|b| self.id_index[bd.member_ids[bd.member_start[b] as usize] as usize]).collect();
+        let mut order: Vec<u32> = (0..nb as u32).collect();
+        order.sort_by_key(|&b| first[b as usize]);
+        if order.iter().enumerate().all(|(k, &b)| k as u32 == b) {
+            return;
+        }
+        let old = std::mem::take(&mut self.bodies);
+        let pick = |v: &[Vec3]| -> Vec<Vec3> { order.iter().map(|&b| v[b as usize]).collect() };
+        let mut new = Bodies {
+            id: order.iter().map(|&b| old.id[b as usize]).collect(),
+            mass: order.iter().map(|&b| old.mass[b as usize]).collect(),
+            volume: order.iter().map(|&b| old.volume[b as usize]).collect(),
+            inertia: pick(&old.inertia),
+            position: pick(&old.position),
+            velocity: pick(&old.velocity),
+            orientation: order.iter().map(|&b| old.orientation[b as usize]).collect(),
+            angular_momentum: pick(&old.angular_momentum),
+            angular_velocity: pick(&old.angular_velocity),
+            force: pick(&old.force),
+            torque: pick(&old.torque),
+            member_start: Vec::with_capacity(nb + 1),
+            member_ids: Vec::with_capacity(old.member_ids.len()),
+            member_offsets: Vec::with_capacity(old.member_ids.len()),
+            member_images: Vec::with_capacity(old.member_ids.len()),
+        };
+        new.member_start.push(0);
+        for &b in &order {
+            for j in old.members(b as usize) {
+                new.member_ids.push(old.member_ids[j]);
+                new.member_offsets.push(old.member_offsets[j]);
+                new.member_images.push(old.member_images[j]);
+            }
+            new.member_start.push(new.member_ids.len() as u32);
+        }
+        self.bodies = new;
+        self.refresh_clump_tables();
     }
 
     /// Adds a rigid clump (its members join group 0, the free group); returns its index.

@@ -211,6 +211,7 @@ impl Simulation {
         order.sort_by_key(|&k| keys[k as usize]); // stable: ties keep index order
         self.particles.permute(&order);
         self.refresh_group_tables();
+        self.sort_bodies_by_members();
         order
     }
 
