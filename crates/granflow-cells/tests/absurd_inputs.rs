@@ -18,9 +18,14 @@ fn refused(c: &PlaneShearConfig) -> String {
 #[test]
 fn the_shipped_plane_shear_examples_validate() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/dem/");
-    for name in
-        ["table-3.2-B.toml", "table-3.2-C.toml", "table-4.1-E.toml", "table-4.1-F.toml", "quasi-static.toml"]
-    {
+    for name in [
+        "table-3.2-B.toml",
+        "table-3.2-C.toml",
+        "table-4.1-E.toml",
+        "table-4.1-F.toml",
+        "quasi-static.toml",
+        "plane-shear-1300pa.toml",
+    ] {
         let text = std::fs::read_to_string(format!("{dir}{name}")).expect("example");
         let c: PlaneShearConfig = toml::from_str(&text).expect("parse");
         c.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
