@@ -117,24 +117,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let wall = t0.elapsed().as_secs_f64();
         let n = sim.particles.len();
         let nb = sim.bodies().len();
-        Ok(serde_json::json!({
-            "problem": name,
-            "particles": n,
-            "steps": args.steps,
-            "threads": rayon::current_num_threads(),
-            "time_step": sim.time_step(),
-            "neighbor_rebuilds": sim.rebuild_count() - rebuilds0,
-            "neighbor_pairs": sim.neighbor_pairs(),
-            "contacts": sim.thermo().contacts,
-            "wall_seconds": wall,
-            "particle_steps_per_second": n as f64 * args.steps as f64 / wall,
-            "clumps": nb,
-            "spheres": n,
-            "clump_steps_per_second": nb as f64 * args.steps as f64 / wall,
-            "clumps_in_contact_at_start": touching,
-            "skin": sim.config().skin,
-            "state_fingerprint": format!("{:016x}", state_fingerprint(&sim.particles)),
-        }))
+        let mut out = throughput(name, &sim, args.steps, rebuilds0, wall);
+        extend(
+            &mut out,
+            serde_json::json!({
+                "clumps": nb,
+                "spheres": n,
+                "clump_steps_per_second": nb as f64 * args.steps as f64 / wall,
+                "clumps_in_contact_at_start": touching,
+                "skin": sim.config().skin,
+            }),
+        );
+        Ok(out)
     })??;
     println!("{}", serde_json::to_string(&result)?);
     Ok(())
@@ -180,24 +174,50 @@ fn plane_shear(args: &Args) -> anyhow::Result<serde_json::Value> {
     cell.advance(args.steps)?;
     let wall = t0.elapsed().as_secs_f64();
     let sim = &cell.sim;
+    let mut out = throughput("plane-shear", sim, args.steps, rebuilds0, wall);
+    extend(
+        &mut out,
+        serde_json::json!({
+            "simulated_seconds_per_wall_second": (sim.time() - t0_sim) / wall,
+            "skin": sim.config().skin,
+            "bottom_velocity": cell.config().shear.bottom_velocity,
+            "top_load_per_sphere": load_per_sphere,
+        }),
+    );
+    Ok(out)
+}
+
+/// The keys every problem reports: its name, size, step count, threads, Δt, list rebuilds,
+/// pairs and contacts, the wall time of the timed steps, the throughput and the state
+/// fingerprint.
+fn throughput(
+    problem: &str,
+    sim: &granflow_dem::Simulation,
+    steps: u64,
+    rebuilds0: u64,
+    wall: f64,
+) -> serde_json::Value {
     let n = sim.particles.len();
-    Ok(serde_json::json!({
-        "problem": "plane-shear",
+    serde_json::json!({
+        "problem": problem,
         "particles": n,
-        "steps": args.steps,
+        "steps": steps,
         "threads": rayon::current_num_threads(),
         "time_step": sim.time_step(),
         "neighbor_rebuilds": sim.rebuild_count() - rebuilds0,
         "neighbor_pairs": sim.neighbor_pairs(),
         "contacts": sim.thermo().contacts,
         "wall_seconds": wall,
-        "particle_steps_per_second": n as f64 * args.steps as f64 / wall,
-        "simulated_seconds_per_wall_second": (sim.time() - t0_sim) / wall,
-        "skin": sim.config().skin,
-        "bottom_velocity": cell.config().shear.bottom_velocity,
-        "top_load_per_sphere": load_per_sphere,
+        "particle_steps_per_second": n as f64 * steps as f64 / wall,
         "state_fingerprint": format!("{:016x}", state_fingerprint(&sim.particles)),
-    }))
+    })
+}
+
+/// Adds the keys of the object `more` to the object `out`.
+fn extend(out: &mut serde_json::Value, more: serde_json::Value) {
+    if let (Some(o), serde_json::Value::Object(m)) = (out.as_object_mut(), more) {
+        o.extend(m);
+    }
 }
 
 /// Fraction of the clumps with at least one member touching another clump or a wall (before
