@@ -5,6 +5,7 @@ pub mod chute;
 pub mod plane_shear;
 pub mod ring_shear;
 mod run;
+mod shear_command;
 
 /// DEM subcommands.
 #[derive(Debug, clap::Subcommand)]

@@ -13,12 +13,14 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use granflow_cells::ring_shear::{Observables, Phase, RingShearCell, RingShearConfig, Summary};
 use granflow_plot::{Figure, Legend, Marker, Panel, Series};
 
-use crate::output::{CsvTable, Reuse, atomic_write, prepare_out_dir, write_json};
+use super::shear_command::{self, RunClock, ShearCommandCell};
+use crate::output::{CsvTable, Reuse, prepare_out_dir};
 use crate::settings::{SetArgs, read_config};
+use granflow_dem::error::DemError;
 
 /// Flags of `granflow dem ring-shear`.
 #[derive(Debug, clap::Args)]
@@ -77,34 +79,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     super::with_threads(threads, move || run_in_pool(&cfg, &args))?
 }
 
-/// What the CLI keeps in the checkpoint besides the cell: wall seconds of earlier runs.
-#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
-struct RunClock {
-    wall_seconds: f64,
-}
-
 fn run_in_pool(cfg: &RingShearConfig, args: &Args) -> anyhow::Result<()> {
     let out = &args.out;
-    let ck_path = out.join("checkpoint.bin");
-    let (mut cell, clock) = if args.resume {
-        let bytes =
-            std::fs::read(&ck_path).with_context(|| format!("--resume: reading {}", ck_path.display()))?;
-        let (mut cell, blob) = RingShearCell::from_checkpoint(&bytes)
-            .with_context(|| format!("--resume: {}", ck_path.display()))?;
-        let clock: RunClock = postcard::from_bytes(&blob).context("decoding the checkpoint's run data")?;
-        let mut saved = cell.config().clone();
-        saved.shear.min_shear_time = cfg.shear.min_shear_time;
-        saved.shear.min_average_time = cfg.shear.min_average_time;
-        saved.shear.max_shear_time = cfg.shear.max_shear_time;
-        if &saved != cfg {
-            bail!(
-                "--resume: {} describes another experiment than {} (only shear.min_shear_time, shear.min_average_time and shear.max_shear_time may change)",
-                args.config.display(),
-                ck_path.display()
-            );
-        }
-        cell.set_run_length(&cfg.shear)?;
-        (cell, clock)
+    let (cell, clock) = if args.resume {
+        shear_command::resume::<RingShearCell>(cfg, &args.config, out)?
     } else {
         let cell = RingShearCell::new(cfg.clone())?;
         super::warn_above_critical(
@@ -114,35 +92,34 @@ fn run_in_pool(cfg: &RingShearConfig, args: &Args) -> anyhow::Result<()> {
         );
         (cell, RunClock::default())
     };
-    let this_run = super::drive_shear_cell(&mut cell, args.quiet, args.checkpoint_every, |cell, seconds| {
-        save_checkpoint(out, cell, &RunClock { wall_seconds: clock.wall_seconds + seconds })?;
-        write_timeseries(out, cell)
-    })?;
-    let total = RunClock { wall_seconds: clock.wall_seconds + this_run };
-    save_checkpoint(out, &cell, &total)?;
-    let summary = cell.summary()?;
-    write_timeseries(out, &cell)?;
-    write_profiles(out, &cell, &summary)?;
-    let mut json = serde_json::to_value(&summary).context("summary")?;
-    if let Some(m) = json.as_object_mut() {
-        m.insert("wall_seconds".into(), total.wall_seconds.into());
-        m.insert("wall_seconds_this_run".into(), this_run.into());
-        m.insert("threads".into(), rayon::current_num_threads().into());
-    }
-    write_json(&out.join("summary.json"), &json)?;
-    plot_profiles(out, &cell, &summary)?;
-    plot_timeseries(out, &cell, &summary)?;
-    if !summary.steady_state_found {
-        eprintln!(
-            "warning: no steady state within shear.max_shear_time; the last half was averaged (summary.json: steady_state_found = false)"
-        );
-    }
-    Ok(())
+    shear_command::finish(out, cell, clock, args.quiet, args.checkpoint_every)
 }
 
-fn save_checkpoint(out: &Path, cell: &RingShearCell, clock: &RunClock) -> anyhow::Result<()> {
-    let blob = postcard::to_allocvec(clock).context("encoding run data")?;
-    atomic_write(&out.join("checkpoint.bin"), &cell.to_checkpoint(&blob)?)
+impl ShearCommandCell for RingShearCell {
+    type Config = RingShearConfig;
+    fn config_with_run_length_of(&self, cfg: &RingShearConfig) -> RingShearConfig {
+        let mut saved = self.config().clone();
+        saved.shear.min_shear_time = cfg.shear.min_shear_time;
+        saved.shear.min_average_time = cfg.shear.min_average_time;
+        saved.shear.max_shear_time = cfg.shear.max_shear_time;
+        saved
+    }
+    fn set_run_length_of(&mut self, cfg: &RingShearConfig) -> Result<(), DemError> {
+        self.set_run_length(&cfg.shear)
+    }
+    fn steady(summary: &Summary) -> bool {
+        summary.steady_state_found
+    }
+    fn write_timeseries(&self, out: &Path) -> anyhow::Result<()> {
+        write_timeseries(out, self)
+    }
+    fn write_profiles(&self, out: &Path, summary: &Summary) -> anyhow::Result<()> {
+        write_profiles(out, self, summary)
+    }
+    fn plot(&self, out: &Path, summary: &Summary) -> anyhow::Result<()> {
+        plot_profiles(out, self, summary)?;
+        plot_timeseries(out, self, summary)
+    }
 }
 
 fn write_timeseries(out: &Path, cell: &RingShearCell) -> anyhow::Result<()> {
