@@ -17,10 +17,9 @@ use anyhow::Context;
 use granflow_cells::plane_shear::{Observables, Phase, PlaneShearCell, PlaneShearConfig, Summary};
 use granflow_plot::{Figure, Legend, Marker, Panel, Series};
 
-use super::shear_command::{self, RunClock, ShearCommandCell};
+use super::shear_command::{self, RunClock};
 use crate::output::{CsvTable, Reuse, prepare_out_dir};
 use crate::settings::{SetArgs, read_config};
-use granflow_dem::error::DemError;
 
 /// Flags of `granflow dem plane-shear`.
 #[derive(Debug, clap::Args)]
@@ -96,32 +95,7 @@ fn run_in_pool(cfg: &PlaneShearConfig, args: &Args, start: Option<PlaneShearCell
     shear_command::finish(out, cell, clock, args.quiet, args.checkpoint_every)
 }
 
-impl ShearCommandCell for PlaneShearCell {
-    type Config = PlaneShearConfig;
-    fn config_with_run_length_of(&self, cfg: &PlaneShearConfig) -> PlaneShearConfig {
-        let mut saved = self.config().clone();
-        saved.shear.min_shear_time = cfg.shear.min_shear_time;
-        saved.shear.min_average_time = cfg.shear.min_average_time;
-        saved.shear.max_shear_time = cfg.shear.max_shear_time;
-        saved
-    }
-    fn set_run_length_of(&mut self, cfg: &PlaneShearConfig) -> Result<(), DemError> {
-        self.set_run_length(&cfg.shear)
-    }
-    fn steady(summary: &Summary) -> bool {
-        summary.steady_state_found
-    }
-    fn write_timeseries(&self, out: &Path) -> anyhow::Result<()> {
-        write_timeseries(out, self)
-    }
-    fn write_profiles(&self, out: &Path, summary: &Summary) -> anyhow::Result<()> {
-        write_profiles(out, self, summary)
-    }
-    fn plot(&self, out: &Path, summary: &Summary) -> anyhow::Result<()> {
-        plot_profiles(out, self, summary)?;
-        plot_timeseries(out, self, summary)
-    }
-}
+shear_command::shear_command_cell!(PlaneShearCell, PlaneShearConfig);
 
 fn write_timeseries(out: &Path, cell: &PlaneShearCell) -> anyhow::Result<()> {
     let mut head: Vec<&str> = vec!["time", "shear_time", "phase", "bottom_velocity"];

@@ -30,6 +30,42 @@ pub(crate) trait ShearCommandCell: Experiment<Summary: serde::Serialize> + Sized
     fn plot(&self, out: &Path, summary: &Self::Summary) -> anyhow::Result<()>;
 }
 
+/// Implements [`ShearCommandCell`] for a cell type `$cell` with config `$cfg` (both with a
+/// `shear` section holding the run-length keys, `set_run_length`, `summary.steady_state_found`),
+/// calling the invoking module's `write_timeseries`, `write_profiles`, `plot_profiles` and
+/// `plot_timeseries`.
+macro_rules! shear_command_cell {
+    ($cell:ty, $cfg:ty) => {
+        impl $crate::dem::shear_command::ShearCommandCell for $cell {
+            type Config = $cfg;
+            fn config_with_run_length_of(&self, cfg: &$cfg) -> $cfg {
+                let mut saved = self.config().clone();
+                saved.shear.min_shear_time = cfg.shear.min_shear_time;
+                saved.shear.min_average_time = cfg.shear.min_average_time;
+                saved.shear.max_shear_time = cfg.shear.max_shear_time;
+                saved
+            }
+            fn set_run_length_of(&mut self, cfg: &$cfg) -> Result<(), granflow_dem::error::DemError> {
+                self.set_run_length(&cfg.shear)
+            }
+            fn steady(summary: &Summary) -> bool {
+                summary.steady_state_found
+            }
+            fn write_timeseries(&self, out: &std::path::Path) -> anyhow::Result<()> {
+                write_timeseries(out, self)
+            }
+            fn write_profiles(&self, out: &std::path::Path, summary: &Summary) -> anyhow::Result<()> {
+                write_profiles(out, self, summary)
+            }
+            fn plot(&self, out: &std::path::Path, summary: &Summary) -> anyhow::Result<()> {
+                plot_profiles(out, self, summary)?;
+                plot_timeseries(out, self, summary)
+            }
+        }
+    };
+}
+pub(crate) use shear_command_cell;
+
 /// What the CLI keeps in the checkpoint besides the cell: wall seconds of earlier runs.
 #[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct RunClock {
