@@ -257,33 +257,12 @@ fn plot_profiles(out: &Path, cell: &RingShearCell, s: &Summary) -> anyhow::Resul
 /// Time series with the start of the averaging window marked (records averaged in groups so
 /// that at most 400 points a series are drawn).
 fn plot_timeseries(out: &Path, cell: &RingShearCell, s: &Summary) -> anyhow::Result<()> {
-    let recs: Vec<_> = cell.records().iter().filter(|r| r.phase != Phase::Growth).collect();
-    let group = recs.len().div_ceil(400).max(1);
-    let series = |label: &str, f: fn(&Observables) -> f64| -> Series {
-        let pts = recs
-            .chunks(group)
-            .map(|c| {
-                let n = c.len() as f64;
-                (
-                    c.iter().map(|r| r.shear_time).sum::<f64>() / n,
-                    c.iter().map(|r| f(&r.obs)).sum::<f64>() / n,
-                )
-            })
-            .collect();
-        Series::line(label, pts)
-    };
-    let mark = |panel: Panel| -> Panel {
-        let (lo, hi) = panel
-            .series
-            .iter()
-            .flat_map(|x| x.points.iter().map(|p| p.1))
-            .filter(|v| v.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-        let t = s.steady_state_time;
-        panel.with_series(
-            Series::line("steady window", vec![(t, lo), (t, hi)]).with_marker(Marker::Dashed).with_color(7),
-        )
-    };
+    let plot = shear_command::TimeseriesPlot::new(
+        cell.records().iter().filter(|r| r.phase != Phase::Growth).map(|r| (r.shear_time, &r.obs)),
+        s.steady_state_time,
+    );
+    let (series, mark) = (|l: &str, f: fn(&Observables) -> f64| plot.series(l, f), |p: Panel| plot.mark(p));
+    let group = plot.group();
     let x = format!("time since the start of the ramp (s); means of {group} records");
     let x = x.as_str();
     let e = mark(

@@ -135,3 +135,55 @@ fn save<C: ShearCommandCell>(out: &Path, cell: &C, clock: &RunClock) -> anyhow::
     let blob = postcard::to_allocvec(clock).context("encoding run data")?;
     atomic_write(&out.join("checkpoint.bin"), &cell.to_checkpoint(&blob)?)
 }
+
+/// The time-series plots of a shear cell: its records (time, observables) averaged in groups so
+/// that a panel has at most 400 points, and the start of the steady window drawn as a dashed
+/// line.
+pub(crate) struct TimeseriesPlot<'a, O> {
+    records: Vec<(f64, &'a O)>,
+    group: usize,
+    steady_time: f64,
+}
+
+impl<'a, O> TimeseriesPlot<'a, O> {
+    /// The records (time, observables) and the start of the steady window, s.
+    pub(crate) fn new(records: impl Iterator<Item = (f64, &'a O)>, steady_time: f64) -> Self {
+        let records: Vec<_> = records.collect();
+        let group = records.len().div_ceil(400).max(1);
+        Self { records, group, steady_time }
+    }
+
+    /// Records per plotted point.
+    pub(crate) fn group(&self) -> usize {
+        self.group
+    }
+
+    /// The group means of `f` against the group means of the time.
+    pub(crate) fn series(&self, label: &str, f: fn(&O) -> f64) -> granflow_plot::Series {
+        let pts = self
+            .records
+            .chunks(self.group)
+            .map(|c| {
+                let n = c.len() as f64;
+                (c.iter().map(|r| r.0).sum::<f64>() / n, c.iter().map(|r| f(r.1)).sum::<f64>() / n)
+            })
+            .collect();
+        granflow_plot::Series::line(label, pts)
+    }
+
+    /// `panel` with the start of the steady window as a dashed vertical line over its range.
+    pub(crate) fn mark(&self, panel: granflow_plot::Panel) -> granflow_plot::Panel {
+        let (lo, hi) = panel
+            .series
+            .iter()
+            .flat_map(|x| x.points.iter().map(|p| p.1))
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let t = self.steady_time;
+        panel.with_series(
+            granflow_plot::Series::line("steady window", vec![(t, lo), (t, hi)])
+                .with_marker(granflow_plot::Marker::Dashed)
+                .with_color(7),
+        )
+    }
+}
