@@ -43,6 +43,21 @@ pub struct Particles {
 }
 
 impl Particles {
+    /// The bits of every sphere's position, velocity, spin, force and torque, in id order: two
+    /// states with equal `state_bits` are the same bit for bit (how restarts, thread counts and
+    /// engine changes meant to keep the numbers are checked).
+    pub fn state_bits(&self) -> Vec<u64> {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_by_key(|&k| self.id[k]);
+        let mut v = Vec::with_capacity(15 * self.len());
+        for k in order {
+            for c in [self.position[k], self.velocity[k], self.spin[k], self.force[k], self.torque[k]] {
+                v.extend(c.iter().map(|x| x.to_bits()));
+            }
+        }
+        v
+    }
+
     /// Number of spheres.
     pub fn len(&self) -> usize {
         self.id.len()

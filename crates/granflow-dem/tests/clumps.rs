@@ -485,15 +485,7 @@ fn settling_clumps(seed: u64) -> Simulation {
 }
 
 fn fingerprint(sim: &Simulation) -> Vec<u64> {
-    let p = &sim.particles;
-    let mut order: Vec<usize> = (0..p.len()).collect();
-    order.sort_by_key(|&k| p.id[k]);
-    let mut v = Vec::new();
-    for k in order {
-        for c in [p.position[k], p.velocity[k], p.spin[k], p.force[k], p.torque[k]] {
-            v.extend(c.iter().map(|x| x.to_bits()));
-        }
-    }
+    let mut v = sim.particles.state_bits();
     let bd = sim.bodies();
     for b in 0..bd.len() {
         for c in [bd.position[b], bd.velocity[b], bd.angular_momentum[b], bd.force[b], bd.torque[b]] {

@@ -54,15 +54,7 @@ fn build_tiled(seed: u64, tiles: usize) -> Simulation {
 }
 
 fn fingerprint(sim: &Simulation) -> Vec<u64> {
-    let p = &sim.particles;
-    let mut v: Vec<u64> = Vec::new();
-    let mut order: Vec<usize> = (0..p.len()).collect();
-    order.sort_by_key(|&k| p.id[k]);
-    for k in order {
-        for c in [p.position[k], p.velocity[k], p.spin[k], p.force[k], p.torque[k]] {
-            v.extend(c.iter().map(|x| x.to_bits()));
-        }
-    }
+    let mut v = sim.particles.state_bits();
     for g in sim.groups() {
         v.extend(g.force.iter().chain(&g.torque).map(|x| x.to_bits()));
     }

@@ -44,15 +44,7 @@ fn packed_box(law: ContactModel) -> Simulation {
 }
 
 fn bits(sim: &Simulation) -> Vec<u64> {
-    let p = &sim.particles;
-    let mut order: Vec<usize> = (0..p.len()).collect();
-    order.sort_by_key(|&k| p.id[k]);
-    let mut v = Vec::new();
-    for k in order {
-        for c in [p.position[k], p.velocity[k], p.spin[k], p.force[k], p.torque[k]] {
-            v.extend(c.iter().map(|x| x.to_bits()));
-        }
-    }
+    let mut v = sim.particles.state_bits();
     v.extend(sim.wall_load(0).force.iter().chain(&sim.wall_load(0).torque).map(|x| x.to_bits()));
     v
 }
