@@ -45,6 +45,7 @@ mod lanes;
 pub mod material;
 pub mod neighbor;
 pub mod particles;
+pub mod passes;
 pub mod problems;
 pub mod quat;
 pub mod sim;

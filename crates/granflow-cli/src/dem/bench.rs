@@ -26,6 +26,10 @@ pub enum Problem {
     /// A dense packing of the thesis's angular clumps (App. A.4 template, 3 spheres each, the
     /// volume of a 5 mm sphere) on a floor, periodic in x and y, with gravity; `--clumps N`.
     Clumps,
+    /// Not a DEM problem: this machine's memory bandwidth (a triad over working sets of each
+    /// cache level and of memory) and peak floating-point rates (SSE2, AVX2, AVX-512), one
+    /// thread, the ceilings of the roofline in docs/dem.md.
+    Machine,
 }
 
 /// Flags of `granflow dem bench`.
@@ -65,12 +69,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.steps == 0 {
         bail!("--steps must be at least 1");
     }
+    if matches!(args.problem, Problem::Machine) {
+        println!("{}", serde_json::to_string(&super::machine::run())?);
+        return Ok(());
+    }
     let name = match args.problem {
         Problem::ChuteHooke => "chute-hooke",
         Problem::ChuteHertz => "chute-hertz",
         Problem::ShearCell => "shear-cell",
         Problem::PlaneShear => "plane-shear",
         Problem::Clumps => "clumps",
+        Problem::Machine => "machine",
     };
     let is_clumps = matches!(args.problem, Problem::Clumps);
     if !is_clumps && args.clumps.is_some() {
@@ -96,7 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("{name} needs --data FILE (a LAMMPS data file)"))?;
             Some(super::read_data_file(path)?)
         }
-        Problem::ShearCell | Problem::PlaneShear | Problem::Clumps => None,
+        Problem::ShearCell | Problem::PlaneShear | Problem::Clumps | Problem::Machine => None,
     };
     let threads = args.threads;
     let result = super::with_threads(threads, move || -> anyhow::Result<serde_json::Value> {
@@ -112,7 +121,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         let touching = clumps_in_contact(&sim);
         let rebuilds0 = sim.rebuild_count();
-        let t0 = Instant::now();
+        let t0 = start_clock();
         sim.run(args.steps)?;
         let wall = t0.elapsed().as_secs_f64();
         let n = sim.particles.len();
@@ -170,7 +179,7 @@ fn plane_shear(args: &Args) -> anyhow::Result<serde_json::Value> {
     let top_spheres = sim.particles.group.iter().filter(|&&g| g as usize == top).count();
     let load_per_sphere = cell.config().control.sigma_z * lx * ly / top_spheres as f64;
     let (t0_sim, rebuilds0) = (sim.time(), sim.rebuild_count());
-    let t0 = Instant::now();
+    let t0 = start_clock();
     cell.advance(args.steps)?;
     let wall = t0.elapsed().as_secs_f64();
     let sim = &cell.sim;
@@ -210,7 +219,46 @@ fn throughput(
         "wall_seconds": wall,
         "particle_steps_per_second": n as f64 * steps as f64 / wall,
         "state_fingerprint": format!("{:016x}", state_fingerprint(&sim.particles)),
+        "passes": pass_report(sim, wall),
     })
+}
+
+/// Resets the pass clocks (`granflow_dem::passes`) and starts the wall clock of the timed steps.
+fn start_clock() -> Instant {
+    let _ = granflow_dem::passes::take();
+    Instant::now()
+}
+
+/// The time and items of each pass since [`start_clock`] (engine built with the feature
+/// `pass-timing`; `null` otherwise), with the operations and bytes per item where the step is
+/// one of spheres only (no walls, no clumps: the costs of `passes::sphere_step_costs`).
+fn pass_report(sim: &granflow_dem::Simulation, wall: f64) -> serde_json::Value {
+    use granflow_dem::passes;
+    let Some(totals) = passes::take() else {
+        return serde_json::Value::Null;
+    };
+    let hertz = matches!(sim.config().contact, granflow_dem::ContactModel::HertzMindlin { .. });
+    let costs = if sim.walls().is_empty() && sim.bodies().is_empty() {
+        passes::sphere_step_costs(hertz)
+    } else {
+        Vec::new()
+    };
+    let timed: f64 = totals.iter().map(|t| t.seconds).sum();
+    let rows: Vec<_> = totals
+        .iter()
+        .map(|t| {
+            let cost = costs.iter().find(|c| c.pass == t.pass);
+            serde_json::json!({
+                "pass": t.pass.name(),
+                "item": t.pass.item(),
+                "seconds": t.seconds,
+                "items": t.items,
+                "cost_per_item": cost,
+                "flops_per_item": cost.map(|c| c.operations.flops()),
+            })
+        })
+        .collect();
+    serde_json::json!({ "timed": rows, "untimed_seconds": wall - timed })
 }
 
 /// Adds the keys of the object `more` to the object `out`.

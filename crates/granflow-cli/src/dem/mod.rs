@@ -2,6 +2,7 @@
 
 mod bench;
 pub mod chute;
+mod machine;
 pub mod plane_shear;
 pub mod ring_shear;
 mod run;

@@ -5,6 +5,7 @@ use crate::contact::{LawTable, PackedInput, PackedKernel, PairInput, PairOutput}
 use crate::group::{Load, Motion};
 use crate::lanes::{F2, F4, Lanes, VL, cross_l, unpack};
 use crate::neighbor;
+use crate::passes::{Pass, timed};
 use crate::vec3::{Vec3, add, axpy, cross, scale, sub};
 
 use super::*;
@@ -30,7 +31,6 @@ impl Simulation {
         kick: Option<(f64, Vec3)>,
     ) {
         let n = self.particles.len();
-        let nw = self.walls.len();
         let nchunks = n.div_ceil(CHUNK);
         let pl = &mut self.pairs;
         let ctx = PassCtx {
@@ -54,6 +54,14 @@ impl Simulation {
         self.outbox.resize_with(nchunks, ChunkBufs::default);
         let cols = PairCols { state: &mut pl.state, rec: &mut pl.rec };
         ctx.chunks(0, nchunks, cols, acc, &mut self.outbox);
+        timed(Pass::Finish, n, || self.finish_force_pass(wtable, dt, kick));
+    }
+
+    /// Phases 2 and 3 of [`Simulation::force_pass_with`]: the cross-chunk sums, the wall
+    /// contacts and the per-sphere totals (with the second half kick when `kick` is given).
+    fn finish_force_pass<K: PackedKernel>(&mut self, wtable: &[K], dt: f64, kick: Option<(f64, Vec3)>) {
+        let nw = self.walls.len();
+        let acc = &mut self.scratch;
         // Phase 2: the outboxes in chunk order, i.e. every cross-chunk contribution in pair
         // order (few: the pairs across chunk borders that touch). The chunks are fixed (never
         // derived from the thread count), so every sum is formed in the same order for any
@@ -274,32 +282,36 @@ impl<K: PackedKernel> PassCtx<'_, K> {
         let pb = &self.pb[p0..p0 + np];
         let psh = &self.psh[p0..p0 + np];
         // Sweep 1: distances. `hits` receives (pair index in the chunk) << 32 | a.
-        let nh = self.distance_sweep(lo, hi, p0, pb, psh, state, &mut hits[..np]);
+        let nh = timed(Pass::DistanceSweep, np, || {
+            self.distance_sweep(lo, hi, p0, pb, psh, state, &mut hits[..np])
+        });
         // Sweep 2: the touching pairs, in pair order, four (then two) at a time in lanes
         // (`PackedKernel`: exactly the bits of one at a time); their contributions are added
         // in pair order.
-        let dt = self.dt;
-        let mut h = 0;
-        while h + 4 <= nh {
-            self.contacts_packed::<F4, 4>(&hits[h..nh], state, rec, acc, lo, &mut bufs.cross);
-            h += 4;
-        }
-        while h + 2 <= nh {
-            self.contacts_packed::<F2, 2>(&hits[h..nh], state, rec, acc, lo, &mut bufs.cross);
-            h += 2;
-        }
-        if h < nh {
-            let e = hits[h];
-            let (j, i) = ((e >> 32) as usize, (e & 0xffff_ffff) as usize);
-            let b = pb[j] as usize;
-            let (inp, c) = self.input(i, b, psh[j]);
-            if state[j] == 0 {
-                rec[j].hist = [0.0; 3];
+        timed(Pass::ContactSweep, nh, || {
+            let dt = self.dt;
+            let mut h = 0;
+            while h + 4 <= nh {
+                self.contacts_packed::<F4, 4>(&hits[h..nh], state, rec, acc, lo, &mut bufs.cross);
+                h += 4;
             }
-            let o = c.evaluate(&inp, &mut rec[j].hist, dt);
-            let v = store(&inp, &o, &mut state[j], &mut rec[j]);
-            accumulate(acc, lo, i, b, v, &mut bufs.cross);
-        }
+            while h + 2 <= nh {
+                self.contacts_packed::<F2, 2>(&hits[h..nh], state, rec, acc, lo, &mut bufs.cross);
+                h += 2;
+            }
+            if h < nh {
+                let e = hits[h];
+                let (j, i) = ((e >> 32) as usize, (e & 0xffff_ffff) as usize);
+                let b = pb[j] as usize;
+                let (inp, c) = self.input(i, b, psh[j]);
+                if state[j] == 0 {
+                    rec[j].hist = [0.0; 3];
+                }
+                let o = c.evaluate(&inp, &mut rec[j].hist, dt);
+                let v = store(&inp, &o, &mut state[j], &mut rec[j]);
+                accumulate(acc, lo, i, b, v, &mut bufs.cross);
+            }
+        });
     }
 
     /// Sweep 1 of [`PassCtx::chunk`] over the pairs of spheres `lo .. hi` (`pb`, `psh`,

@@ -36,10 +36,10 @@
 //! | `health.rs` | the periodic check of the engine's own health |
 
 mod bodies;
-mod force;
+pub(crate) mod force;
 mod health;
 mod integrate;
-mod layout;
+pub(crate) mod layout;
 mod pairs;
 mod saved;
 #[cfg(test)]
@@ -68,6 +68,7 @@ use crate::error::{DemError, check_range};
 use crate::group::{Group, GroupId, Load, Motion};
 use crate::material::Material;
 use crate::particles::{ParticleSpec, Particles};
+use crate::passes::{Pass, Stopwatch, timed};
 use crate::vec3::Vec3;
 use crate::wall::Wall;
 
@@ -574,19 +575,25 @@ impl Simulation {
             kin: &mut self.kin,
             refs: if valid { Some(&self.ref_positions) } else { None },
         };
+        let clock = Stopwatch::start();
         let disp = par_split(cols, 4096, &|c: DriftCols<'_>| c.run(h, dt, g), Displacements::merge);
         self.drift_bodies(h, dt, g);
         self.move_prescribed(dt);
         for w in &mut self.walls {
             w.advance(dt);
         }
+        clock.stop(Pass::KickDrift, self.particles.len());
         if self.needs_rebuild(self.displacements(disp)) {
-            self.rebuild(true);
-            self.pack_all();
+            timed(Pass::Rebuild, 1, || {
+                self.rebuild(true);
+                self.pack_all();
+            });
         }
         self.force_pass(dt, Some((h, g)));
-        self.finish_bodies(Some((h, g)));
-        self.record_loads();
+        timed(Pass::Finish, 0, || {
+            self.finish_bodies(Some((h, g)));
+            self.record_loads();
+        });
         self.time += dt;
         self.step += 1;
         if self.step.is_multiple_of(HEALTH_CHECK_INTERVAL) {
