@@ -157,3 +157,41 @@ fn a_bumpy_base_holds_its_spheres() {
     let s = cell.summary().expect("summary");
     assert!(s.depth_ratio > 5.0, "H/d = {}", s.depth_ratio);
 }
+
+/// The packing base (Silbert et al. 2001: a slice of a random packing) of thesis Table 6.4's
+/// cell: every base centre lies in the slice, the slice's number density of centres is that of
+/// a random packing of spheres (solid fraction between random loose packing, 0.55, Onoda &
+/// Liniger 1990, and random close packing, 0.64, Scott & Kilgour 1969; a little margin for the
+/// count of a 112 d³ slice), and it holds the flowing spheres through settling and the first
+/// flow.
+#[test]
+fn a_packing_base_is_a_random_packing_slice_that_holds_its_spheres() {
+    use granflow_cells::chute::BaseKind;
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dem/chute/table-6.4.toml");
+    let mut c: ChuteConfig = toml::from_str(&std::fs::read_to_string(&p).expect("read")).expect("parse");
+    c.base.kind = BaseKind::Packing;
+    c.base.thickness = 2.0;
+    c.procedure.settle_time = 0.1;
+    c.cell.particles = 445;
+    c.cell.height = 30.0;
+    c.measure.record_samples = 100;
+    c.measure.min_flow_time = 0.05;
+    c.measure.min_average_time = 0.02;
+    c.measure.max_flow_time = Some(0.05);
+    let d = c.cell.diameter;
+    let (lx, ly) = (c.cell.length * d, c.cell.width * d);
+    let cell = ChuteCell::new(c.clone()).expect("cell");
+    let sim = &cell.sim;
+    let base = sim.groups().iter().position(|g| g.name == "base").expect("base group");
+    let rb = 0.5 * d;
+    let zs: Vec<f64> = (0..sim.particles.len())
+        .filter(|&k| sim.particles.group[k] as usize == base)
+        .map(|k| sim.particles.position[k][2])
+        .collect();
+    assert!(zs.iter().all(|&z| z >= rb - 1e-12 && z <= rb + 2.0 * d + 1e-12), "{zs:?}");
+    let phi = zs.len() as f64 * std::f64::consts::PI / 6.0 * d * d * d / (lx * ly * 2.0 * d);
+    assert!((0.53..0.67).contains(&phi), "slice solid fraction {phi} ({} spheres)", zs.len());
+    let cell = run(c);
+    let s = cell.summary().expect("summary");
+    assert!(s.depth_ratio > 5.0, "H/d = {}", s.depth_ratio);
+}

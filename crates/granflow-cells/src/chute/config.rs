@@ -99,13 +99,18 @@ pub enum BaseKind {
     /// sequential addition to near jamming coverage in the plane, with centres at random heights
     /// r_b + [0, `base.roughness`·d] (a bumpy base in the manner of Silbert et al. 2001).
     Bumpy,
+    /// A slice `base.thickness`·d thick cut from the middle of a random packing of spheres of
+    /// radius r_b settled under gravity in the cell's periodic rectangle (the base of Silbert
+    /// et al. 2001, "a rough base made from a slice of a random packing"): every sphere whose
+    /// centre lies in the slice is fixed.
+    Packing,
 }
 
 /// The fixed base.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BaseSection {
-    /// `flat` or `bumpy`.
+    /// `flat`, `bumpy` or `packing`.
     #[serde(default)]
     pub kind: BaseKind,
     /// Diameter of the base spheres, in d, in [0.5, 2]; default 1.
@@ -114,6 +119,10 @@ pub struct BaseSection {
     /// Bumpy base: spread of the centre heights, in d, in [0, 1]; default 0.5.
     #[serde(default = "half")]
     pub roughness: f64,
+    /// Packing base: thickness of the slice (the spread of its centre heights), in d, in
+    /// [1, 5]; default 2.
+    #[serde(default = "two")]
+    pub thickness: f64,
 }
 
 fn one_f() -> f64 {
@@ -125,7 +134,7 @@ fn half() -> f64 {
 
 impl Default for BaseSection {
     fn default() -> Self {
-        Self { kind: BaseKind::Flat, diameter: 1.0, roughness: 0.5 }
+        Self { kind: BaseKind::Flat, diameter: 1.0, roughness: 0.5, thickness: 2.0 }
     }
 }
 
@@ -290,6 +299,7 @@ impl ChuteConfig {
         let b = &self.base;
         check_range("base.diameter", b.diameter, 0.5, 2.0, false, false)?;
         check_range("base.roughness", b.roughness, 0.0, 1.0, false, false)?;
+        check_range("base.thickness", b.thickness, 1.0, 5.0, false, false)?;
         let f = &self.flow;
         check_range("flow.angle_deg", f.angle_deg, 0.0, 60.0, true, true)?;
         check_range("flow.gravity", f.gravity, 1e-3, 1e3, false, false)?;

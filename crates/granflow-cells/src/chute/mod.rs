@@ -186,6 +186,76 @@ fn rsa_monolayer(lx: f64, ly: f64, dia: f64, seed: u64, attempts: usize) -> Vec<
     out
 }
 
+/// Largest number of spheres in the packing a [`BaseKind::Packing`] base is cut from.
+const MAX_PACKING_BASE_SPHERES: usize = 200_000;
+
+/// The centres of a [`BaseKind::Packing`] base: spheres of radius `rb` dropped at random into
+/// the cell's periodic rectangle `lx` × `ly` above a floor, settled under gravity (the flow's
+/// contact law and material, gravity straight down), and the slice `base.thickness`·d thick
+/// from the middle of the settled packing (two base diameters from its floor and from its free
+/// surface) kept, shifted so that its lowest possible centre sits at height `rb`. The settling
+/// runs for at least two free-fall times of the drop height and then until the kinetic energy
+/// is below 10⁻⁶ of the packing's weight times one base diameter, or 2 s of simulated time.
+fn packing_slice(config: &ChuteConfig, lx: f64, ly: f64, rb: f64) -> Result<Vec<[f64; 3]>, DemError> {
+    let db = 2.0 * rb;
+    let slice = config.base.thickness * config.cell.diameter;
+    // The packing at rest: the slice with two base diameters below and above it (φ ≈ 0.6).
+    let depth = slice + 4.0 * db;
+    let volume = std::f64::consts::PI / 6.0 * db * db * db;
+    let n = (0.6 * lx * ly * depth / volume).ceil();
+    if !(n <= MAX_PACKING_BASE_SPHERES as f64) {
+        return Err(DemError::InvalidSetup(format!(
+            "a packing base of this cell needs {n} spheres, more than {MAX_PACKING_BASE_SPHERES}: lower \
+             cell.length, cell.width or base.thickness"
+        )));
+    }
+    let n = n as usize;
+    // Dropped from a loose packing (fill 0.3) twice as high.
+    let drop_height = 2.0 * depth + db;
+    let domain = Domain { lo: [0.0; 3], hi: [lx, ly, drop_height + db], periodic: [true, true, false] };
+    let mut sc = SimConfig::new(domain, config.material, db);
+    sc.contact = config.contact;
+    sc.skin = config.procedure.skin * db;
+    let g = config.flow.gravity;
+    sc.gravity = [0.0, 0.0, -g];
+    let mut sim = Simulation::new(sc)?;
+    sim.add_wall(granflow_dem::wall::PlaneWall::new([0.0; 3], [0.0, 0.0, 1.0], config.material.friction))?;
+    let placed = random_packing(
+        &domain,
+        [0.0, 0.0, rb],
+        [lx, ly, drop_height],
+        &[SizeClass { diameter: db, count: n }],
+        0.0,
+        config.cell.seed ^ 0xba5e,
+        1_000_000,
+    )?;
+    for p in &placed {
+        sim.add_particle(ParticleSpec::new(p.position, p.radius))?;
+    }
+    crate::driver::set_procedure_time_step(
+        &mut sim,
+        config.procedure.time_step,
+        config.procedure.allow_large_time_step,
+        config.procedure.safety_factor,
+    )?;
+    let dt = sim.time_step();
+    let min_time = 2.0 * (2.0 * drop_height / g).sqrt();
+    let weight = (0..sim.particles.len()).map(|k| sim.particles.mass[k]).sum::<f64>() * g;
+    let chunk = ((0.01 * min_time / dt).ceil() as u64).max(1);
+    while sim.time() < min_time || (sim.thermo().kinetic_energy > 1e-6 * weight * db && sim.time() < 2.0) {
+        sim.run(chunk)?;
+    }
+    let p = &sim.particles;
+    let top = (0..p.len()).map(|k| p.position[k][2]).fold(f64::NEG_INFINITY, f64::max);
+    let mid = 0.5 * (rb + top);
+    let (lo, hi) = (mid - 0.5 * slice, mid + 0.5 * slice);
+    Ok((0..p.len())
+        .map(|k| p.position[k])
+        .filter(|x| (lo..=hi).contains(&x[2]))
+        .map(|x| [x[0].rem_euclid(lx), x[1].rem_euclid(ly), x[2] - lo + rb])
+        .collect())
+}
+
 /// Closes the holes of a monolayer of disc centres `discs` in the periodic rectangle
 /// [0, lx) × [0, ly): every node of a square grid of spacing 0.02·`reach` that lies farther than
 /// `reach` from every centre gets a centre of its own, so that afterwards every point of the plane
@@ -306,6 +376,14 @@ impl ChuteCell {
                     s.group = base_group;
                     sim.add_particle(s)?;
                     base_top = base_top.max(z + rb);
+                }
+            }
+            BaseKind::Packing => {
+                for x in packing_slice(&config, lx, ly, rb)? {
+                    let mut s = ParticleSpec::new(x, rb);
+                    s.group = base_group;
+                    sim.add_particle(s)?;
+                    base_top = base_top.max(x[2] + rb);
                 }
             }
         }
