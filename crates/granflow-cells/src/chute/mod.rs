@@ -203,7 +203,7 @@ fn packing_slice(config: &ChuteConfig, lx: f64, ly: f64, rb: f64) -> Result<Vec<
     let depth = slice + 4.0 * db;
     let volume = std::f64::consts::PI / 6.0 * db * db * db;
     let n = (0.6 * lx * ly * depth / volume).ceil();
-    if !(n <= MAX_PACKING_BASE_SPHERES as f64) {
+    if n.is_nan() || n > MAX_PACKING_BASE_SPHERES as f64 {
         return Err(DemError::InvalidSetup(format!(
             "a packing base of this cell needs {n} spheres, more than {MAX_PACKING_BASE_SPHERES}: lower \
              cell.length, cell.width or base.thickness"
