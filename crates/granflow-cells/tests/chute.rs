@@ -140,6 +140,17 @@ fn the_shipped_chute_configs_build() {
     }
 }
 
+/// Table 6.4's config cut down to 445 spheres in a 30 d box and 0.05 s of flow: the settling
+/// and the first flow of a base, in seconds of wall time.
+fn shorten_to_first_flow(c: &mut ChuteConfig) {
+    c.cell.particles = 445;
+    c.cell.height = 30.0;
+    c.measure.record_samples = 100;
+    c.measure.min_flow_time = 0.05;
+    c.measure.min_average_time = 0.02;
+    c.measure.max_flow_time = Some(0.05);
+}
+
 /// The bumpy base of thesis Table 6.4 (Silbert et al. 2001: monodisperse, centre heights spread
 /// over 0.5 d) holds the flowing spheres through settling and the first flow: before its holes
 /// were closed, spheres fell through it and the run stopped in settling (about 10 s of wall time).
@@ -147,12 +158,7 @@ fn the_shipped_chute_configs_build() {
 fn a_bumpy_base_holds_its_spheres() {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dem/chute/table-6.4.toml");
     let mut c: ChuteConfig = toml::from_str(&std::fs::read_to_string(&p).expect("read")).expect("parse");
-    c.cell.particles = 445;
-    c.cell.height = 30.0;
-    c.measure.record_samples = 100;
-    c.measure.min_flow_time = 0.05;
-    c.measure.min_average_time = 0.02;
-    c.measure.max_flow_time = Some(0.05);
+    shorten_to_first_flow(&mut c);
     let cell = run(c);
     let s = cell.summary().expect("summary");
     assert!(s.depth_ratio > 5.0, "H/d = {}", s.depth_ratio);
@@ -172,12 +178,7 @@ fn a_packing_base_is_a_random_packing_slice_that_holds_its_spheres() {
     c.base.kind = BaseKind::Packing;
     c.base.thickness = 2.0;
     c.procedure.settle_time = 0.1;
-    c.cell.particles = 445;
-    c.cell.height = 30.0;
-    c.measure.record_samples = 100;
-    c.measure.min_flow_time = 0.05;
-    c.measure.min_average_time = 0.02;
-    c.measure.max_flow_time = Some(0.05);
+    shorten_to_first_flow(&mut c);
     let d = c.cell.diameter;
     let (lx, ly) = (c.cell.length * d, c.cell.width * d);
     let cell = ChuteCell::new(c.clone()).expect("cell");

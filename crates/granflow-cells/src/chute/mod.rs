@@ -186,6 +186,13 @@ fn rsa_monolayer(lx: f64, ly: f64, dia: f64, seed: u64, attempts: usize) -> Vec<
     out
 }
 
+/// Sets the time step of `sim` as `config.procedure` asks (its `time_step`, or the safety
+/// factor times the critical step; `crate::driver::set_procedure_time_step`).
+fn set_time_step(sim: &mut Simulation, config: &ChuteConfig) -> Result<(), DemError> {
+    let p = &config.procedure;
+    crate::driver::set_procedure_time_step(sim, p.time_step, p.allow_large_time_step, p.safety_factor)
+}
+
 /// Largest number of spheres in the packing a [`BaseKind::Packing`] base is cut from.
 const MAX_PACKING_BASE_SPHERES: usize = 200_000;
 
@@ -232,12 +239,7 @@ fn packing_slice(config: &ChuteConfig, lx: f64, ly: f64, rb: f64) -> Result<Vec<
     for p in &placed {
         sim.add_particle(ParticleSpec::new(p.position, p.radius))?;
     }
-    crate::driver::set_procedure_time_step(
-        &mut sim,
-        config.procedure.time_step,
-        config.procedure.allow_large_time_step,
-        config.procedure.safety_factor,
-    )?;
+    set_time_step(&mut sim, config)?;
     let dt = sim.time_step();
     let min_time = 2.0 * (2.0 * drop_height / g).sqrt();
     let weight = (0..sim.particles.len()).map(|k| sim.particles.mass[k]).sum::<f64>() * g;
@@ -424,12 +426,7 @@ impl ChuteCell {
                 (0..sim.particles.len()).map(|k| sim.particles.mass[k]).fold(f64::INFINITY, f64::min);
             h.validate_damping(lightest)?;
         }
-        crate::driver::set_procedure_time_step(
-            &mut sim,
-            config.procedure.time_step,
-            config.procedure.allow_large_time_step,
-            config.procedure.safety_factor,
-        )?;
+        set_time_step(&mut sim, &config)?;
         let dt = sim.time_step();
         let settle_steps = (config.procedure.settle_time / dt).ceil() as u64;
         let record_steps = config.measure.sample_every * config.measure.record_samples;
