@@ -100,6 +100,110 @@ pub trait Experiment: Sized {
     fn from_checkpoint(bytes: &[u8]) -> Result<(Self, Vec<u8>), DemError>;
 }
 
+/// Implements [`Experiment`] for a cell by its inherent methods of the same names and
+/// signatures (`progress`, `is_finished`, `advance`, `summary`, `to_checkpoint`,
+/// `from_checkpoint`), so that the cell's own API and the trait stay one.
+macro_rules! experiment_by_inherent_methods {
+    ($cell:ident, $summary:ty) => {
+        impl $crate::driver::Experiment for $cell {
+            type Summary = $summary;
+
+            fn progress(&self) -> $crate::driver::Progress {
+                $cell::progress(self)
+            }
+
+            fn is_finished(&self) -> bool {
+                $cell::is_finished(self)
+            }
+
+            fn advance(&mut self, max_steps: u64) -> Result<(), DemError> {
+                $cell::advance(self, max_steps)
+            }
+
+            fn summary(&self) -> Result<$summary, DemError> {
+                $cell::summary(self)
+            }
+
+            fn to_checkpoint(&self, extra: &[u8]) -> Result<Vec<u8>, DemError> {
+                $cell::to_checkpoint(self, extra)
+            }
+
+            fn from_checkpoint(bytes: &[u8]) -> Result<(Self, Vec<u8>), DemError> {
+                $cell::from_checkpoint(bytes)
+            }
+        }
+    };
+}
+pub(crate) use experiment_by_inherent_methods;
+
+/// A cell's checkpoint: the engine's bytes (`granflow_dem::checkpoint`, CRC-checked) carrying
+/// the cell's own `state` and the caller's opaque `extra` blob (postcard).
+pub(crate) fn cell_to_checkpoint<S: Serialize>(
+    sim: &granflow_dem::Simulation,
+    state: &S,
+    extra: &[u8],
+) -> Result<Vec<u8>, DemError> {
+    let blob = postcard::to_allocvec(&(state, extra)).map_err(|e| DemError::Checkpoint(e.to_string()))?;
+    granflow_dem::checkpoint::to_bytes(sim, &blob)
+}
+
+/// Reads [`cell_to_checkpoint`] bytes back: the engine, the cell's state and the caller blob;
+/// `cell` names the cell in the error of a state that does not decode.
+pub(crate) fn cell_from_checkpoint<S: serde::de::DeserializeOwned>(
+    bytes: &[u8],
+    cell: &str,
+) -> Result<(granflow_dem::Simulation, S, Vec<u8>), DemError> {
+    let (sim, blob) = granflow_dem::checkpoint::from_bytes(bytes)?;
+    let (state, extra): (S, Vec<u8>) =
+        postcard::from_bytes(&blob).map_err(|e| DemError::Checkpoint(format!("{cell} state: {e}")))?;
+    Ok((sim, state, extra))
+}
+
+/// The step plan of a shear cell (Sec. 3.2.2): growth and consolidation, the ramp of the
+/// driving boundary, then shearing for at least `min_shear_time`, measured in records of
+/// `record_steps` steps.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ShearSchedule {
+    /// Steps of growth and consolidation.
+    pub(crate) before_ramp: u64,
+    /// Steps of the ramp.
+    pub(crate) ramp: u64,
+    /// Steps of one record.
+    pub(crate) record_steps: u64,
+    /// Least shearing time, s.
+    pub(crate) min_shear_time: f64,
+}
+
+impl ShearSchedule {
+    /// Records needed for a time `t` (s) at time step `dt`.
+    pub(crate) fn records_for(&self, dt: f64, t: f64) -> usize {
+        (t / (dt * self.record_steps as f64)).ceil() as usize
+    }
+
+    /// Where a run in `phase` at the engine's step and time stands; `shear_time` as
+    /// [`ShearSchedule::shear_time`] gives it.
+    pub(crate) fn progress(&self, sim: &granflow_dem::Simulation, phase: Phase, shear_time: f64) -> Progress {
+        let min_steps = self.records_for(sim.time_step(), self.min_shear_time) as u64 * self.record_steps;
+        let step = sim.step_count();
+        let est = if phase == Phase::Done {
+            step
+        } else {
+            (self.before_ramp + self.ramp + min_steps).max(step + self.record_steps)
+        };
+        Progress { phase, step, estimated_total_steps: est, shear_time }
+    }
+
+    /// Time since `start` (the start of shearing or of the ramp, as the cell counts it; NaN
+    /// before it), or before it, counted back from the planned end of consolidation.
+    pub(crate) fn shear_time(&self, sim: &granflow_dem::Simulation, start: f64) -> f64 {
+        if start.is_nan() {
+            sim.time() - self.before_ramp as f64 * sim.time_step()
+        } else {
+            sim.time() - start
+        }
+    }
+}
+
 /// How [`run`] drives an experiment.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DriverOptions {

@@ -91,7 +91,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::measure::{LayerSums, Layers};
 use crate::servo::StressServo;
-use granflow_dem::checkpoint;
 use granflow_dem::error::DemError;
 use granflow_dem::group::GroupId;
 use granflow_dem::sim::Simulation;
@@ -273,47 +272,17 @@ impl PlaneShearCell {
     /// Serialises the engine, the controllers and every record (restorable bit for bit), with
     /// an opaque caller blob.
     pub fn to_checkpoint(&self, extra: &[u8]) -> Result<Vec<u8>, DemError> {
-        let blob =
-            postcard::to_allocvec(&(&self.state, extra)).map_err(|e| DemError::Checkpoint(e.to_string()))?;
-        checkpoint::to_bytes(&self.sim, &blob)
+        crate::driver::cell_to_checkpoint(&self.sim, &self.state, extra)
     }
 
     /// Restores a cell (and the caller blob) from [`PlaneShearCell::to_checkpoint`] bytes.
     pub fn from_checkpoint(bytes: &[u8]) -> Result<(Self, Vec<u8>), DemError> {
-        let (sim, blob) = checkpoint::from_bytes(bytes)?;
-        let (state, extra): (CellState, Vec<u8>) = postcard::from_bytes(&blob)
-            .map_err(|e| DemError::Checkpoint(format!("plane-shear state: {e}")))?;
+        let (sim, state, extra) = crate::driver::cell_from_checkpoint::<CellState>(bytes, "plane-shear")?;
         Ok((Self { sim, state }, extra))
     }
 }
 
-impl crate::driver::Experiment for PlaneShearCell {
-    type Summary = Summary;
-
-    fn progress(&self) -> Progress {
-        PlaneShearCell::progress(self)
-    }
-
-    fn is_finished(&self) -> bool {
-        PlaneShearCell::is_finished(self)
-    }
-
-    fn advance(&mut self, max_steps: u64) -> Result<(), DemError> {
-        PlaneShearCell::advance(self, max_steps)
-    }
-
-    fn summary(&self) -> Result<Summary, DemError> {
-        PlaneShearCell::summary(self)
-    }
-
-    fn to_checkpoint(&self, extra: &[u8]) -> Result<Vec<u8>, DemError> {
-        PlaneShearCell::to_checkpoint(self, extra)
-    }
-
-    fn from_checkpoint(bytes: &[u8]) -> Result<(Self, Vec<u8>), DemError> {
-        PlaneShearCell::from_checkpoint(bytes)
-    }
-}
+crate::driver::experiment_by_inherent_methods!(PlaneShearCell, Summary);
 
 #[cfg(test)]
 mod tests {

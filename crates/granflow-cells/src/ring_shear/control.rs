@@ -34,30 +34,28 @@ impl RingShearCell {
 
     /// Records at the full velocity needed for a time `t` (s).
     pub(crate) fn records_for(&self, t: f64) -> usize {
-        (t / (self.sim.time_step() * self.record_steps() as f64)).ceil() as usize
+        self.schedule().records_for(self.sim.time_step(), t)
+    }
+
+    /// The cell's step plan (growth, consolidation, ramp, least shearing time).
+    pub(crate) fn schedule(&self) -> crate::driver::ShearSchedule {
+        let c = &self.state.config;
+        crate::driver::ShearSchedule {
+            before_ramp: self.growth_total() + c.procedure.consolidation_steps,
+            ramp: self.ramp_total(),
+            record_steps: self.record_steps(),
+            min_shear_time: c.shear.min_shear_time,
+        }
     }
 
     /// Where the run stands (for progress bars).
     pub fn progress(&self) -> Progress {
-        let pre = self.growth_total() + self.state.config.procedure.consolidation_steps + self.ramp_total();
-        let min_steps = self.records_for(self.state.config.shear.min_shear_time) as u64 * self.record_steps();
-        let step = self.sim.step_count();
-        let est = if self.state.phase == Phase::Done {
-            step
-        } else {
-            (pre + min_steps).max(step + self.record_steps())
-        };
-        Progress { phase: self.state.phase, step, estimated_total_steps: est, shear_time: self.shear_time() }
+        self.schedule().progress(&self.sim, self.state.phase, self.shear_time())
     }
 
     /// Time since the start of the ramp; before it, counted back from the planned start.
     pub(crate) fn shear_time(&self) -> f64 {
-        if self.state.shear_start_time.is_nan() {
-            let pre = self.growth_total() + self.state.config.procedure.consolidation_steps;
-            self.sim.time() - pre as f64 * self.sim.time_step()
-        } else {
-            self.sim.time() - self.state.shear_start_time
-        }
+        self.schedule().shear_time(&self.sim, self.state.shear_start_time)
     }
 
     /// Advances up to `max_steps` steps (fewer when the run finishes).
