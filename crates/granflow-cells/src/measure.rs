@@ -93,11 +93,27 @@ pub fn sphere_solid_fraction(sim: &Simulation, center: Vec3, radius: f64) -> f64
             p.position[k][1] - center[1],
             p.position[k][2] - center[2],
         ]);
+        // An image at least R + r away along one axis is at least that far in all (√(x²) = |x|
+        // exactly, and the sum under the root only adds non-negative terms): its volume is 0
+        // and adding it would leave `v` unchanged, so it is skipped (the same bits, a ninth of
+        // the work for the usual image).
+        let reach = radius + p.radius[k];
         for &ix in images(0) {
+            let ex = d[0] + ix * l[0];
+            if ex.abs() >= reach {
+                continue;
+            }
             for &iy in images(1) {
+                let ey = d[1] + iy * l[1];
+                if ey.abs() >= reach {
+                    continue;
+                }
                 for &iz in images(2) {
-                    let e = [d[0] + ix * l[0], d[1] + iy * l[1], d[2] + iz * l[2]];
-                    let c = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+                    let ez = d[2] + iz * l[2];
+                    if ez.abs() >= reach {
+                        continue;
+                    }
+                    let c = (ex * ex + ey * ey + ez * ez).sqrt();
                     v += sphere_sphere_volume(radius, p.radius[k], c);
                 }
             }
