@@ -69,7 +69,12 @@ impl Domain {
         let l = self.lengths();
         for k in 0..3 {
             if self.periodic[k] {
-                d[k] -= l[k] * (d[k] / l[k]).round();
+                let x = d[k] / l[k];
+                // Within half a box (nearly always) `round` gives a zero of x's sign: taken
+                // directly, the same bits without the library call (a few per cent of a
+                // small cell's step, whose loads and measurements call this per sphere).
+                let n = if x.abs() < 0.5 { 0.0f64.copysign(x) } else { x.round() };
+                d[k] -= l[k] * n;
             }
         }
         d
@@ -101,5 +106,34 @@ fn with_unit(e: DemError, unit: &str) -> DemError {
             DemError::OutOfRange { field, value, expected: format!("{expected} {unit}") }
         }
         e => e,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The minimum image equals d − L·round(d/L) bit for bit (the sign of a zero included),
+    /// inside half a box, at its edges and beyond.
+    #[test]
+    fn the_minimum_image_has_the_bits_of_the_rounding_formula() {
+        let dom = Domain { lo: [0.0, -1.0, 0.0], hi: [0.28, 2.0, 1.0], periodic: [true, true, false] };
+        let l = dom.lengths();
+        let mut cases =
+            vec![0.0, -0.0, 0.14, -0.14, 0.5 * l[0], -0.5 * l[0], 0.42, -0.43, 1.5, -1.5, 7.3, f64::NAN];
+        cases.extend((0..2000).map(|k| (k as f64 - 1000.0) * 3.7e-4));
+        for &x in &cases {
+            let got = dom.minimum_image([x, x, x]);
+            let want = [x - l[0] * (x / l[0]).round(), x - l[1] * (x / l[1]).round(), x];
+            for c in 0..3 {
+                assert_eq!(
+                    got[c].to_bits(),
+                    want[c].to_bits(),
+                    "d = {x}, axis {c}: {} vs {}",
+                    got[c],
+                    want[c]
+                );
+            }
+        }
     }
 }
