@@ -3,7 +3,7 @@
 //! `docs/dem.md` ("Roofline").
 //!
 //! The clocks exist only with the cargo feature `pass-timing` (`granflow dem bench` built with
-//! it reports them); without it [`timed`] is the bare call and [`take`] returns `None`, so the
+//! it reports them); without it the timed wrapper is the bare call and [`take`] returns `None`, so the
 //! default engine carries no timer in its loops. With the feature the clock is read twice per
 //! pass per step and twice per force-pass chunk and sweep (about 10⁻³ of the step's time on the
 //! chute); the totals are process-wide (one run at a time is what the bench does), summed over
