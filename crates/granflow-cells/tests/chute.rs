@@ -107,6 +107,28 @@ fn a_checkpointed_run_resumed_equals_one_run_and_threads_do_not_matter() {
     assert_eq!(two.records(), one.records());
 }
 
+/// A finished run extended by a longer `measure.max_flow_time` (`set_run_length`) flows on and
+/// ends with the records of one run made that long from the start (a 30° slope on the flat
+/// base accelerates, so neither run finds a steady window earlier); an unchanged run length
+/// leaves a finished run as it is.
+#[test]
+fn a_finished_run_extended_equals_one_longer_run() {
+    let mut short = run(small(30.0));
+    let n_short = short.records().len();
+    let same = short.config().measure;
+    short.set_run_length(&same).expect("same length");
+    assert!(short.is_finished() && short.records().len() == n_short);
+    let mut longer = small(30.0);
+    longer.measure.max_flow_time = Some(0.2);
+    short.set_run_length(&longer.measure).expect("longer");
+    assert!(!short.is_finished(), "a longer max_flow_time must reopen an accelerating run");
+    short.advance(u64::MAX).expect("rest");
+    let one = run(longer);
+    assert!(short.records().len() > n_short);
+    assert_eq!(short.records(), one.records());
+    assert_eq!(short.summary().expect("summary").outcome, one.summary().expect("summary").outcome);
+}
+
 #[test]
 fn bad_configs_name_the_key() {
     let mut c = small(30.0);

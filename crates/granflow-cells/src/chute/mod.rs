@@ -186,6 +186,23 @@ fn rsa_monolayer(lx: f64, ly: f64, dia: f64, seed: u64, attempts: usize) -> Vec<
     out
 }
 
+/// Refuses a run whose growth, settling and longest flow (`measure.max_flow_time`) take more
+/// than [`MAX_STEPS`] steps of `dt`.
+fn check_total_steps(config: &ChuteConfig, dt: f64, settle_steps: u64) -> Result<(), DemError> {
+    let total = u64::from(config.procedure.growth_stages)
+        .saturating_mul(config.procedure.growth_steps)
+        .saturating_add(settle_steps)
+        .saturating_add((config.max_flow_time() / dt).ceil() as u64);
+    if total > MAX_STEPS {
+        return Err(DemError::InvalidSetup(format!(
+            "growth, settling and measure.max_flow_time = {} s make {total} steps of {dt:.3e} s, more than the \
+             {MAX_STEPS} one run may take",
+            config.max_flow_time()
+        )));
+    }
+    Ok(())
+}
+
 /// Sets the time step of `sim` as `config.procedure` asks (its `time_step`, or the safety
 /// factor times the critical step; `crate::driver::set_procedure_time_step`).
 fn set_time_step(sim: &mut Simulation, config: &ChuteConfig) -> Result<(), DemError> {
@@ -440,17 +457,7 @@ impl ChuteCell {
                 config.measure.min_average_time
             )));
         }
-        let total = u64::from(config.procedure.growth_stages)
-            .saturating_mul(config.procedure.growth_steps)
-            .saturating_add(settle_steps)
-            .saturating_add((config.max_flow_time() / dt).ceil() as u64);
-        if total > MAX_STEPS {
-            return Err(DemError::InvalidSetup(format!(
-                "growth, settling and measure.max_flow_time = {} s make {total} steps of {dt:.3e} s, more than the \
-                 {MAX_STEPS} one run may take",
-                config.max_flow_time()
-            )));
-        }
+        check_total_steps(&config, dt, settle_steps)?;
         for (&id, &rf) in flow_ids.iter().zip(&full_radius) {
             let k = sim.index_of(id).ok_or_else(|| DemError::InvalidSetup("sphere lost".into()))?;
             sim.set_radius(k, 0.5 * rf)?;
@@ -703,6 +710,27 @@ impl ChuteCell {
             }
             self.state.records.push(rec);
             self.state.samples_in_record = 0;
+            self.check_end();
+        }
+        Ok(())
+    }
+
+    /// Changes the run-length keys (`measure.min_flow_time`, `min_average_time`,
+    /// `max_flow_time`), e.g. to extend a finished or resumed run: a finished run is judged
+    /// again by the new keys on the records it has, and flows on if they do not end it.
+    pub fn set_run_length(&mut self, measure: &ChuteMeasure) -> Result<(), DemError> {
+        let mut cfg = self.state.config.clone();
+        cfg.measure.min_flow_time = measure.min_flow_time;
+        cfg.measure.min_average_time = measure.min_average_time;
+        cfg.measure.max_flow_time = measure.max_flow_time;
+        cfg.validate()?;
+        check_total_steps(&cfg, self.sim.time_step(), self.state.settle_steps)?;
+        let changed = cfg.measure != self.state.config.measure;
+        self.state.config = cfg;
+        if changed && self.state.phase == Phase::Done {
+            self.state.phase = Phase::Flowing;
+            self.state.outcome = None;
+            self.state.steady_start = None;
             self.check_end();
         }
         Ok(())

@@ -69,9 +69,21 @@ fn run_in_pool(cfg: &ChuteConfig, args: &Args) -> anyhow::Result<()> {
         let bytes = std::fs::read(&ck).with_context(|| format!("--resume: reading {}", ck.display()))?;
         let (cell, blob) =
             ChuteCell::from_checkpoint(&bytes).with_context(|| format!("--resume: {}", ck.display()))?;
-        if cell.config() != cfg {
-            bail!("--resume: {} describes another experiment than {}", args.config.display(), ck.display());
+        // The run-length keys may change on resume (to extend a run); nothing else.
+        let mut same = cell.config().clone();
+        same.measure.min_flow_time = cfg.measure.min_flow_time;
+        same.measure.min_average_time = cfg.measure.min_average_time;
+        same.measure.max_flow_time = cfg.measure.max_flow_time;
+        if &same != cfg {
+            bail!(
+                "--resume: {} describes another experiment than {} (only measure.min_flow_time, \
+                 measure.min_average_time and measure.max_flow_time may change on resume)",
+                args.config.display(),
+                ck.display()
+            );
         }
+        let mut cell = cell;
+        cell.set_run_length(&cfg.measure).with_context(|| format!("--resume: {}", args.config.display()))?;
         let earlier = blob.get(..8).and_then(|b| b.try_into().ok()).map_or(0.0, f64::from_le_bytes);
         (cell, earlier)
     } else {
